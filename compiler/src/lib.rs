@@ -1,1 +1,12 @@
-//! placeholder
+//! # skychain-compiler
+//!
+//! From a checked `.chain` model to an uncertain linear model: the symbolic parameter
+//! algebra, the linearised multibody assembly, the realisation of the result as a
+//! minimal-occurrence LFT, and (later) the Rust code generation.
+//!
+//! Stages so far:
+//! - [`lfr`]: linear fractional representations of matrix-valued rational functions of
+//!   normalised parameters δ ∈ [−1, 1]ᵏ, their arithmetic and their structured
+//!   (n-D Kalman) order reduction.
+
+pub mod lfr;
