@@ -328,7 +328,7 @@ impl Lfr {
         }
         let n = self.nrows();
         let rcond = reciprocal_condition(self.d.as_ref());
-        if !(rcond > 1e-13) {
+        if rcond <= 1e-13 {
             return Err(LfrError::SingularNominal { rcond });
         }
         let dinv = if n == 0 {
@@ -411,7 +411,7 @@ impl Lfr {
         let m = Mat::from_fn(q, q, |i, j| {
             f64::from(u8::from(i == j)) - self.a[(i, j)] * dl(j)
         });
-        if !(reciprocal_condition(m.as_ref()) > 1e-14) {
+        if reciprocal_condition(m.as_ref()) <= 1e-14 {
             return Err(LfrError::IllPosed);
         }
         let x = m.partial_piv_lu().solve(&self.b);
@@ -453,8 +453,7 @@ impl Lfr {
             .max(f64::MIN_POSITIVE);
         let tol = rel_tol * scale;
         let r = g.project_reachable(tol);
-        let o = r.dual().project_reachable(tol).dual();
-        o
+        r.dual().project_reachable(tol).dual()
     }
 
     /// `(Aᵀ, Cᵀ, Bᵀ, Dᵀ)`: the LFR of `X(δ)ᵀ` (Δ is diagonal, so push-through applies).

@@ -8,5 +8,8 @@
 //! - [`lfr`]: linear fractional representations of matrix-valued rational functions of
 //!   normalised parameters δ ∈ [−1, 1]ᵏ, their arithmetic and their structured
 //!   (n-D Kalman) order reduction.
+//! - [`symbolic`]: exact polynomials and rational functions of δ, the physical-to-δ maps
+//!   (affine, bilinear, tan(θ/2) for angles) and their realisation as LFRs.
 
 pub mod lfr;
+pub mod symbolic;
