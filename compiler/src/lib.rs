@@ -10,6 +10,10 @@
 //!   (n-D Kalman) order reduction.
 //! - [`symbolic`]: exact polynomials and rational functions of δ, the physical-to-δ maps
 //!   (affine, bilinear, tan(θ/2) for angles) and their realisation as LFRs.
+//! - [`mechanics`]: the flight chain (rigid bodies, bi-filar suspensions, revolute joints)
+//!   linearised about its equilibrium into `M q̈ + C q̇ + K q = B u`, generic over plain
+//!   numbers (the direct numeric model) and exact rational functions of δ.
 
 pub mod lfr;
+pub mod mechanics;
 pub mod symbolic;
