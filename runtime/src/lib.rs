@@ -22,6 +22,7 @@ pub mod lyapunov;
 pub mod norms;
 pub mod scaling;
 pub mod tf;
+pub mod uncertain;
 
 pub use error::LtiError;
 pub use lti::StateSpace;
