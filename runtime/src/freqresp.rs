@@ -1,1 +1,520 @@
-//! (being written)
+//! Frequency response `G(jω) = C (jωI − A)⁻¹ B + D` over many frequencies (rad/s).
+//!
+//! This module owns [`FrequencyEvaluator`], [`freqresp`], [`sigma`] and [`logspace`].
+//! The state matrix is reduced once to upper Hessenberg form by an orthogonal similarity
+//! `A = Q H Qᵀ` (nalgebra's Householder reduction); `QᵀB` and `CQ` are precomputed.
+//! At each frequency `jωI − H` is factorised by Gaussian elimination with partial pivoting
+//! specialised to Hessenberg matrices (one subdiagonal entry to eliminate per column,
+//! pivoting between two adjacent rows), O(n²), and `G = CQ (jωI − H)⁻¹ QᵀB + D` follows in
+//! O(n² p) more. [`FrequencyEvaluator::eval`] streams the factorisation (no
+//! `n × n` complex storage, see `eval_streaming`); the stored factors serve the derivative
+//! `dG/dω` used by the H∞ peak refinement. A frequency at which `jωI − A` is numerically
+//! singular (a pole on the imaginary axis) is [`LtiError::Singular`], never NaN.
+//! Frequencies are parallelised with rayon.
+
+use faer::{Mat, MatRef, c64};
+use nalgebra::DMatrix;
+use rayon::prelude::*;
+
+use crate::{LtiError, StateSpace};
+
+/// Precomputed Hessenberg data for fast evaluation of `G(jω)` at many frequencies.
+#[derive(Debug, Clone)]
+pub struct FrequencyEvaluator {
+    n: usize,
+    m: usize,
+    p: usize,
+    /// `H` row-major (`n × n`), zero below the first subdiagonal.
+    h: Vec<f64>,
+    /// `QᵀB` row-major (`n × m`).
+    qb: Vec<f64>,
+    /// `CQ` row-major (`p × n`).
+    cq: Vec<f64>,
+    /// `D` (`p × m`).
+    d: Mat<f64>,
+    /// `‖H‖∞`, the scale of the singularity test.
+    hnorm: f64,
+}
+
+/// LU factors of `jωI − H` (Hessenberg, partial pivoting between adjacent rows).
+#[derive(Debug, Clone)]
+pub(crate) struct HessenbergLu {
+    n: usize,
+    /// Upper triangular factor, row-major `n × n` (only `j ≥ i` is meaningful).
+    u: Vec<c64>,
+    /// `swap[k]`: rows `k` and `k + 1` were exchanged at step `k`.
+    swap: Vec<bool>,
+    /// Multiplier of step `k` (row `k + 1` −= `mult[k]` · row `k`).
+    mult: Vec<c64>,
+}
+
+impl HessenbergLu {
+    /// Solves `(jωI − H) X = R` in place; `rhs` is row-major `n × r`.
+    pub(crate) fn solve_in_place(&self, rhs: &mut [c64], r: usize) {
+        let n = self.n;
+        debug_assert_eq!(rhs.len(), n * r);
+        for k in 0..n.saturating_sub(1) {
+            if self.swap[k] {
+                for c in 0..r {
+                    rhs.swap(k * r + c, (k + 1) * r + c);
+                }
+            }
+            let l = self.mult[k];
+            for c in 0..r {
+                let v = rhs[k * r + c];
+                rhs[(k + 1) * r + c] -= l * v;
+            }
+        }
+        let mut acc = vec![c64::new(0.0, 0.0); r];
+        for i in (0..n).rev() {
+            acc.copy_from_slice(&rhs[i * r..(i + 1) * r]);
+            let row = &self.u[i * n..(i + 1) * n];
+            for j in (i + 1)..n {
+                let uij = row[j];
+                let xj = &rhs[j * r..(j + 1) * r];
+                for (a, x) in acc.iter_mut().zip(xj) {
+                    *a -= uij * *x;
+                }
+            }
+            let inv = c64::new(1.0, 0.0) / row[i];
+            for (c, a) in acc.iter().enumerate() {
+                rhs[i * r + c] = *a * inv;
+            }
+        }
+    }
+}
+
+impl FrequencyEvaluator {
+    /// Reduces `A` to Hessenberg form once and precomputes `QᵀB`, `CQ`.
+    pub fn new(sys: &StateSpace) -> Result<Self, LtiError> {
+        let (n, m, p) = (sys.nstates(), sys.ninputs(), sys.noutputs());
+        let a = sys.a();
+        let (q, hm) = if n > 0 {
+            let am = DMatrix::<f64>::from_fn(n, n, |i, j| a[(i, j)]);
+            let (q, h) = am.hessenberg().unpack();
+            (q, h)
+        } else {
+            (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0))
+        };
+        let mut h = vec![0.0; n * n];
+        let mut hnorm = 0.0_f64;
+        for i in 0..n {
+            let mut rs = 0.0;
+            for j in i.saturating_sub(1)..n {
+                h[i * n + j] = hm[(i, j)];
+                rs += hm[(i, j)].abs();
+            }
+            hnorm = hnorm.max(rs);
+        }
+        let (b, c) = (sys.b(), sys.c());
+        let mut qb = vec![0.0; n * m];
+        for i in 0..n {
+            for k in 0..n {
+                let qki = q[(k, i)];
+                if qki != 0.0 {
+                    for j in 0..m {
+                        qb[i * m + j] += qki * b[(k, j)];
+                    }
+                }
+            }
+        }
+        let mut cq = vec![0.0; p * n];
+        for i in 0..p {
+            for k in 0..n {
+                let cik = c[(i, k)];
+                if cik != 0.0 {
+                    for j in 0..n {
+                        cq[i * n + j] += cik * q[(k, j)];
+                    }
+                }
+            }
+        }
+        if h.iter().chain(&qb).chain(&cq).any(|v| !v.is_finite()) {
+            return Err(LtiError::NonFinite {
+                context: "Hessenberg reduction of A".into(),
+            });
+        }
+        Ok(Self {
+            n,
+            m,
+            p,
+            h,
+            qb,
+            cq,
+            d: sys.d().to_owned(),
+            hnorm,
+        })
+    }
+
+    /// Number of states.
+    pub fn nstates(&self) -> usize {
+        self.n
+    }
+
+    /// The feedthrough `D`.
+    pub fn d(&self) -> MatRef<'_, f64> {
+        self.d.as_ref()
+    }
+
+    /// Factorises `jωI − H`; [`LtiError::Singular`] if `jω` is (numerically) a pole.
+    pub(crate) fn factor(&self, omega: f64) -> Result<HessenbergLu, LtiError> {
+        let n = self.n;
+        if !omega.is_finite() {
+            return Err(LtiError::InvalidArgument(format!(
+                "frequency response at non-finite ω = {omega}"
+            )));
+        }
+        let mut u = vec![c64::new(0.0, 0.0); n * n];
+        for i in 0..n {
+            for j in i.saturating_sub(1)..n {
+                u[i * n + j] = c64::new(-self.h[i * n + j], 0.0);
+            }
+            u[i * n + i] += c64::new(0.0, omega);
+        }
+        let mut swap = vec![false; n];
+        let mut mult = vec![c64::new(0.0, 0.0); n];
+        for k in 0..n.saturating_sub(1) {
+            let (top, below) = (k * n, (k + 1) * n);
+            if u[below + k].norm() > u[top + k].norm() {
+                for j in k..n {
+                    u.swap(top + j, below + j);
+                }
+                swap[k] = true;
+            }
+            let piv = u[top + k];
+            if piv == c64::new(0.0, 0.0) {
+                continue; // the subdiagonal is zero too: nothing to eliminate
+            }
+            let l = u[below + k] / piv;
+            mult[k] = l;
+            u[below + k] = c64::new(0.0, 0.0);
+            let (head, tail) = u.split_at_mut(below);
+            for (x, y) in tail[k + 1..n].iter_mut().zip(&head[top + k + 1..top + n]) {
+                *x -= l * *y;
+            }
+        }
+        let tiny =
+            4.0 * f64::EPSILON * (n as f64) * (self.hnorm + omega.abs()).max(f64::MIN_POSITIVE);
+        for k in 0..n {
+            let ukk = u[k * n + k];
+            if ukk.norm().is_nan() || ukk.norm() <= tiny {
+                return Err(LtiError::Singular {
+                    context: "resolvent (jωI − A)".into(),
+                    detail: format!(
+                        "ω = {omega} rad/s is (numerically) a pole on the imaginary axis"
+                    ),
+                });
+            }
+        }
+        Ok(HessenbergLu { n, u, swap, mult })
+    }
+
+    /// `QᵀB` as a complex row-major right-hand side (`n × m`).
+    pub(crate) fn qb_rhs(&self) -> Vec<c64> {
+        self.qb.iter().map(|&x| c64::new(x, 0.0)).collect()
+    }
+
+    /// `CQ X` for a row-major `n × r` matrix `X`, as a `p × r` matrix.
+    pub(crate) fn apply_cq(&self, x: &[c64], r: usize) -> Mat<c64> {
+        let (n, p) = (self.n, self.p);
+        let mut g = Mat::<c64>::zeros(p, r);
+        for i in 0..p {
+            for k in 0..n {
+                let cik = self.cq[i * n + k];
+                if cik != 0.0 {
+                    for c in 0..r {
+                        g[(i, c)] += x[k * r + c] * cik;
+                    }
+                }
+            }
+        }
+        g
+    }
+
+    /// `G(jω)` (`p × m`), ω in rad/s.
+    pub fn eval(&self, omega: f64) -> Result<Mat<c64>, LtiError> {
+        if self.n == 0 {
+            let (p, m) = (self.p, self.m);
+            return Ok(Mat::<c64>::from_fn(p, m, |i, j| {
+                c64::new(self.d[(i, j)], 0.0)
+            }));
+        }
+        self.eval_streaming(omega)
+    }
+
+    /// `G(jω)` without storing the LU factors (the fast path of [`Self::eval`]).
+    ///
+    /// The row operations `E` of the Hessenberg LU (`E M = U`, `M = jωI − H`) are applied
+    /// one step at a time; only one working row is kept, because at step `k` the pivot row
+    /// is either the working row or row `k + 1` of `M`, read straight from `H`. Then
+    /// `G − D = (CQ U⁻¹)(E QᵀB)`: the row vectors `W = CQ U⁻¹` are obtained by forward
+    /// substitution as each row of `U` appears (`w_k = (cq_k − Σ_{i<k} w_i U_ik) / U_kk`,
+    /// with the running sums updated from the new row), and `Z = E QᵀB` by applying the
+    /// same row operations to `QᵀB`. Work `(1 + p) n² / 2` complex operations on O(pn)
+    /// memory that stays in cache, split real/imaginary for vectorisation.
+    fn eval_streaming(&self, omega: f64) -> Result<Mat<c64>, LtiError> {
+        let (n, m, p) = (self.n, self.m, self.p);
+        if !omega.is_finite() {
+            return Err(LtiError::InvalidArgument(format!(
+                "frequency response at non-finite ω = {omega}"
+            )));
+        }
+        let tiny =
+            4.0 * f64::EPSILON * (n as f64) * (self.hnorm + omega.abs()).max(f64::MIN_POSITIVE);
+        let h = &self.h;
+        // Working row (columns k..n used), running sums S (p × n), W (p × n), Z (n × m).
+        let mut cur_re: Vec<f64> = h[..n].iter().map(|x| -x).collect();
+        let mut cur_im = vec![0.0; n];
+        cur_im[0] = omega;
+        let mut s_re = vec![0.0; p * n];
+        let mut s_im = vec![0.0; p * n];
+        let mut w = vec![c64::new(0.0, 0.0); p * n];
+        let mut z = vec![c64::new(0.0, 0.0); n * m];
+        let mut zcur: Vec<c64> = self.qb[..m].iter().map(|&x| c64::new(x, 0.0)).collect();
+        let singular = || LtiError::Singular {
+            context: "resolvent (jωI − A)".into(),
+            detail: format!("ω = {omega} rad/s is (numerically) a pole on the imaginary axis"),
+        };
+        for k in 0..n {
+            let a = c64::new(cur_re[k], cur_im[k]);
+            let last = k + 1 == n;
+            // Subdiagonal entry M[k+1, k] = −H[k+1, k] (real).
+            let b = if last { 0.0 } else { -h[(k + 1) * n + k] };
+            let swap = !last && b.abs() > a.norm();
+            let ukk = if swap { c64::new(b, 0.0) } else { a };
+            if ukk.norm().is_nan() || ukk.norm() <= tiny {
+                return Err(singular());
+            }
+            let inv = c64::new(1.0, 0.0) / ukk;
+            for o in 0..p {
+                let sk = c64::new(s_re[o * n + k], s_im[o * n + k]);
+                w[o * n + k] = (c64::new(self.cq[o * n + k], 0.0) - sk) * inv;
+            }
+            if last {
+                z[k * m..(k + 1) * m].copy_from_slice(&zcur);
+                break;
+            }
+            let hrow = &h[(k + 1) * n..(k + 2) * n];
+            let znxt = &self.qb[(k + 1) * m..(k + 2) * m];
+            let (j0, dj) = (k + 1, k + 1); // first column updated; diagonal of row k+1
+            if swap {
+                // U row k = row k+1 of M (real except jω on its diagonal).
+                let l = a / b;
+                for (zi, &zn) in z[k * m..(k + 1) * m].iter_mut().zip(znxt) {
+                    *zi = c64::new(zn, 0.0);
+                }
+                for (zc, &zn) in zcur.iter_mut().zip(znxt) {
+                    *zc -= l * zn;
+                }
+                for o in 0..p {
+                    let wo = w[o * n + k];
+                    let (sr, si) = (
+                        &mut s_re[o * n + j0..(o + 1) * n],
+                        &mut s_im[o * n + j0..(o + 1) * n],
+                    );
+                    for ((r, i), &hv) in sr.iter_mut().zip(si.iter_mut()).zip(&hrow[j0..]) {
+                        *r -= wo.re * hv;
+                        *i -= wo.im * hv;
+                    }
+                    // the jω on the diagonal of row k+1
+                    s_re[o * n + dj] -= wo.im * omega;
+                    s_im[o * n + dj] += wo.re * omega;
+                }
+                // cur ← cur − l · nxt, nxt = −hrow + jω e_{k+1}.
+                for ((cr, ci), &hv) in cur_re[j0..]
+                    .iter_mut()
+                    .zip(cur_im[j0..].iter_mut())
+                    .zip(&hrow[j0..])
+                {
+                    *cr += l.re * hv;
+                    *ci += l.im * hv;
+                }
+                cur_re[dj] += l.im * omega;
+                cur_im[dj] -= l.re * omega;
+            } else {
+                // U row k = the working row; then cur ← nxt − l · cur.
+                let l = c64::new(b, 0.0) * inv;
+                z[k * m..(k + 1) * m].copy_from_slice(&zcur);
+                for (zc, &zn) in zcur.iter_mut().zip(znxt) {
+                    *zc = c64::new(zn, 0.0) - l * *zc;
+                }
+                for o in 0..p {
+                    let wo = w[o * n + k];
+                    let (sr, si) = (
+                        &mut s_re[o * n + j0..(o + 1) * n],
+                        &mut s_im[o * n + j0..(o + 1) * n],
+                    );
+                    for (((r, i), &ur), &ui) in sr
+                        .iter_mut()
+                        .zip(si.iter_mut())
+                        .zip(&cur_re[j0..])
+                        .zip(&cur_im[j0..])
+                    {
+                        *r += wo.re * ur - wo.im * ui;
+                        *i += wo.re * ui + wo.im * ur;
+                    }
+                }
+                for ((cr, ci), &hv) in cur_re[j0..]
+                    .iter_mut()
+                    .zip(cur_im[j0..].iter_mut())
+                    .zip(&hrow[j0..])
+                {
+                    let (ur, ui) = (*cr, *ci);
+                    *cr = -hv - (l.re * ur - l.im * ui);
+                    *ci = -(l.re * ui + l.im * ur);
+                }
+                cur_im[dj] += omega;
+            }
+        }
+        // G = D + W Z.
+        let mut g = Mat::<c64>::from_fn(p, m, |i, j| c64::new(self.d[(i, j)], 0.0));
+        for o in 0..p {
+            for k in 0..n {
+                let wk = w[o * n + k];
+                for c in 0..m {
+                    g[(o, c)] += wk * z[k * m + c];
+                }
+            }
+        }
+        Ok(g)
+    }
+
+    /// `G(jω)` and its derivative `dG/dω = −j C (jωI − A)⁻² B`.
+    pub fn eval_with_derivative(&self, omega: f64) -> Result<(Mat<c64>, Mat<c64>), LtiError> {
+        let (p, m) = (self.p, self.m);
+        let mut g = Mat::<c64>::from_fn(p, m, |i, j| c64::new(self.d[(i, j)], 0.0));
+        if self.n == 0 {
+            return Ok((g, Mat::zeros(p, m)));
+        }
+        let lu = self.factor(omega)?;
+        let mut x = self.qb_rhs();
+        lu.solve_in_place(&mut x, m);
+        g += self.apply_cq(&x, m);
+        lu.solve_in_place(&mut x, m);
+        let minus_j = c64::new(0.0, -1.0);
+        let cy = self.apply_cq(&x, m);
+        let dg = Mat::<c64>::from_fn(p, m, |i, j| cy[(i, j)] * minus_j);
+        Ok((g, dg))
+    }
+}
+
+/// `G(jω)` at every frequency of `omegas` (rad/s), in parallel over frequencies.
+pub fn freqresp(sys: &StateSpace, omegas: &[f64]) -> Result<Vec<Mat<c64>>, LtiError> {
+    let ev = FrequencyEvaluator::new(sys)?;
+    omegas.par_iter().map(|&w| ev.eval(w)).collect()
+}
+
+/// The singular values of `G(jω)`, in descending order, at every frequency of `omegas`.
+pub fn sigma(sys: &StateSpace, omegas: &[f64]) -> Result<Vec<Vec<f64>>, LtiError> {
+    let ev = FrequencyEvaluator::new(sys)?;
+    omegas
+        .par_iter()
+        .map(|&w| singular_values_desc(ev.eval(w)?.as_ref()))
+        .collect()
+}
+
+/// The singular values of a complex matrix, descending.
+pub(crate) fn singular_values_desc(g: MatRef<'_, c64>) -> Result<Vec<f64>, LtiError> {
+    if g.nrows() == 0 || g.ncols() == 0 {
+        return Ok(Vec::new());
+    }
+    let mut s = g.singular_values().map_err(|e| LtiError::Decomposition {
+        algorithm: "singular values of G(jω)".into(),
+        detail: format!("{e:?}"),
+    })?;
+    s.sort_by(|a, b| b.total_cmp(a));
+    Ok(s)
+}
+
+/// `n` points logarithmically spaced from `10^start_exp` to `10^stop_exp` (inclusive).
+pub fn logspace(start_exp: f64, stop_exp: f64, n: usize) -> Vec<f64> {
+    match n {
+        0 => Vec::new(),
+        1 => vec![10f64.powf(start_exp)],
+        _ => (0..n)
+            .map(|k| {
+                let t = k as f64 / (n - 1) as f64;
+                10f64.powf(start_exp + t * (stop_exp - start_exp))
+            })
+            .collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn test_system(n: usize, m: usize, p: usize) -> StateSpace {
+        let mut state = 12345u64;
+        let mut rnd = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let mut a = Mat::from_fn(n, n, |_, _| rnd());
+        for i in 0..n {
+            a[(i, i)] -= 0.3 * (n as f64).sqrt();
+        }
+        let b = Mat::from_fn(n, m, |_, _| rnd());
+        let c = Mat::from_fn(p, n, |_, _| rnd());
+        let d = Mat::from_fn(p, m, |_, _| rnd());
+        StateSpace::new(a, b, c, d).unwrap()
+    }
+
+    #[test]
+    fn matches_dense_eval() {
+        for (n, m, p) in [(1, 1, 1), (7, 2, 3), (40, 3, 2)] {
+            let sys = test_system(n, m, p);
+            let omegas = logspace(-2.0, 2.0, 37);
+            let gs = freqresp(&sys, &omegas).unwrap();
+            for (w, g) in omegas.iter().zip(&gs) {
+                let r = sys.eval(c64::new(0.0, *w)).unwrap();
+                let diff = (g - &r).norm_l2();
+                assert!(diff <= 1e-10 * r.norm_l2(), "n = {n}, ω = {w}: {diff}");
+            }
+        }
+    }
+
+    #[test]
+    fn derivative_matches_finite_difference() {
+        let sys = test_system(12, 2, 2);
+        let ev = FrequencyEvaluator::new(&sys).unwrap();
+        let (w, h) = (0.8, 1e-6);
+        let (_, dg) = ev.eval_with_derivative(w).unwrap();
+        let (gp, gm) = (ev.eval(w + h).unwrap(), ev.eval(w - h).unwrap());
+        let fd = Mat::<c64>::from_fn(2, 2, |i, j| {
+            (gp[(i, j)] - gm[(i, j)]) * c64::new(0.5 / h, 0.0)
+        });
+        assert!((&dg - &fd).norm_l2() <= 1e-6 * dg.norm_l2());
+    }
+
+    #[test]
+    fn pole_on_axis_is_singular() {
+        // ẍ = −x: poles ±j.
+        let sys = StateSpace::from_rows(
+            &[vec![0.0, 1.0], vec![-1.0, 0.0]],
+            &[vec![0.0], vec![1.0]],
+            &[vec![1.0, 0.0]],
+            &[vec![0.0]],
+        )
+        .unwrap();
+        let r = freqresp(&sys, &[0.5, 1.0]);
+        assert!(matches!(r, Err(LtiError::Singular { .. })));
+        assert!(FrequencyEvaluator::new(&sys).unwrap().eval(0.5).is_ok());
+    }
+
+    #[test]
+    fn static_gain_and_sigma() {
+        let d = Mat::from_fn(2, 2, |i, j| if i == j { [3.0, 0.5][i] } else { 0.0 });
+        let sys = StateSpace::static_gain(d).unwrap();
+        let s = sigma(&sys, &[1.0, 10.0]).unwrap();
+        for v in s {
+            assert!((v[0] - 3.0).abs() < 1e-15 && (v[1] - 0.5).abs() < 1e-15);
+        }
+        let w = logspace(-1.0, 1.0, 3);
+        assert!(
+            (w[0] - 0.1).abs() < 1e-16 && (w[1] - 1.0).abs() < 1e-15 && (w[2] - 10.0).abs() < 1e-13
+        );
+    }
+}
