@@ -7,6 +7,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod check;
+mod fmt;
 mod norm;
 
 /// Model a stratospheric balloon flight chain and design a robust line-of-sight controller.
@@ -21,12 +23,18 @@ struct Cli {
 enum Command {
     /// H∞ norm, peak frequency, H2 norm and stability of a state-space system in JSON.
     Norm(norm::NormArgs),
+    /// Check `.chain` files (and their imports): one summary line per file, or diagnostics.
+    Check(check::CheckArgs),
+    /// Format `.chain` files in the canonical layout (`--check`: only report).
+    Fmt(fmt::FmtArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Norm(args) => norm::run(&args),
+        Command::Check(args) => check::run(&args),
+        Command::Fmt(args) => fmt::run(&args),
     };
     match result {
         Ok(code) => code,

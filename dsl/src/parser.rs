@@ -1,0 +1,817 @@
+//! Source text → [`ast::File`], with statement-level error recovery: every statement is parsed
+//! with the pest rule `stmt`; on a syntax error the diagnostic is recorded and parsing resumes at
+//! the next line that starts with a statement keyword, so one run reports every syntax error.
+
+use pest::Parser as _;
+use pest::error::{ErrorVariant, InputLocation};
+use pest::iterators::Pair;
+use pest_derive::Parser;
+
+use crate::ast::*;
+use crate::diagnostic::Diagnostic;
+
+#[derive(Parser)]
+#[grammar = "chain.pest"]
+struct ChainParser;
+
+/// Deepest bracket nesting accepted; deeper input is rejected before pest recurses into it.
+const MAX_NESTING: usize = 48;
+/// Deepest expression tree accepted (long chains of operators).
+const MAX_EXPR_DEPTH: usize = 200;
+
+/// The statement keywords, as they start a line (used for recovery and by the docs).
+pub const STATEMENT_KEYWORDS: &[&str] = &[
+    "model",
+    "import",
+    "const",
+    "let",
+    "param",
+    "tunable",
+    "body",
+    "bifilar",
+    "joint",
+    "gimbal",
+    "input",
+    "load",
+    "output",
+    "signal",
+    "tf",
+    "delay",
+    "connect",
+    "requirement",
+];
+
+/// Parses one file. Never panics; syntax errors come back as diagnostics next to the statements
+/// that did parse.
+pub fn parse(file: FileId, src: &str) -> (File, Vec<Diagnostic>) {
+    let comments = scan_comments(file, src);
+    let mut diagnostics = Vec::new();
+    let mut statements = Vec::new();
+    if let Some(at) = too_deep(src) {
+        let d = Diagnostic::error(
+            "E0002",
+            "brackets nested too deeply",
+            Span::new(file, at, at + 1),
+        )
+        .label(format!("more than {MAX_NESTING} levels of brackets"))
+        .hint("name the inner expressions with `let`");
+        return (
+            File {
+                statements,
+                comments,
+            },
+            vec![d],
+        );
+    }
+    pest::set_error_detail(true);
+    let mut pos = skip_trivia(src, 0);
+    while pos < src.len() {
+        match ChainParser::parse(Rule::stmt, &src[pos..]) {
+            Ok(mut pairs) => {
+                let Some(pair) = pairs.next() else { break };
+                let end = pos + pair.as_span().end();
+                let mut b = Builder {
+                    src,
+                    file,
+                    base: pos,
+                    depth_error: None,
+                };
+                let stmt = b.statement(pair);
+                match b.depth_error {
+                    Some(at) => diagnostics.push(
+                        Diagnostic::error(
+                            "E0003",
+                            "expression nested too deeply",
+                            Span::new(file, at, at + 1),
+                        )
+                        .label(format!("more than {MAX_EXPR_DEPTH} operators deep"))
+                        .hint("split the expression with `let`"),
+                    ),
+                    None => statements.push(stmt),
+                }
+                pos = skip_trivia(src, end.max(pos + 1));
+            }
+            Err(e) => {
+                let at = pos
+                    + match e.location {
+                        InputLocation::Pos(p) => p,
+                        InputLocation::Span((s, _)) => s,
+                    };
+                let positives = match &e.variant {
+                    ErrorVariant::ParsingError { positives, .. } => positives.clone(),
+                    ErrorVariant::CustomError { .. } => Vec::new(),
+                };
+                // punctuation pest expected at the furthest position: `)`, `}`, `=`, ...
+                let tokens: Vec<String> = e
+                    .parse_attempts()
+                    .map(|a| a.expected_tokens())
+                    .unwrap_or_default()
+                    .into_iter()
+                    .map(|t| t.to_string())
+                    .filter(|t| is_punctuation(t))
+                    .map(|t| format!("`{t}`"))
+                    .collect();
+                diagnostics.push(syntax_error(file, src, at, &positives, &tokens));
+                match next_statement_line(src, pos) {
+                    Some(next) => pos = next,
+                    None => break,
+                }
+            }
+        }
+    }
+    (
+        File {
+            statements,
+            comments,
+        },
+        diagnostics,
+    )
+}
+
+/// Tokens worth naming in "expected ...": brackets and separators, not operators or whitespace.
+fn is_punctuation(token: &str) -> bool {
+    matches!(
+        token,
+        ")" | "]" | "}" | "{" | "(" | "[" | "=" | "," | ":" | "->" | "\"" | "%"
+    )
+}
+
+fn syntax_error(
+    file: FileId,
+    src: &str,
+    at: usize,
+    positives: &[Rule],
+    tokens: &[String],
+) -> Diagnostic {
+    let mut expected: Vec<&str> = positives.iter().filter_map(|r| describe(*r)).collect();
+    let expression = expected
+        .iter()
+        .any(|e| *e == "an expression" || *e == "a transfer function" || *e == "a signal");
+    expected.extend(
+        tokens
+            .iter()
+            .map(String::as_str)
+            .filter(|t| !(expression && (*t == "`(`" || *t == "`[`"))),
+    );
+    expected.sort_unstable();
+    expected.dedup();
+    let at = at.min(src.len());
+    let rest = &src[at..];
+    let token_len = match rest.chars().next() {
+        None => 0,
+        Some(c) if c.is_alphanumeric() || c == '_' => rest
+            .find(|c: char| !(c.is_alphanumeric() || c == '_'))
+            .unwrap_or(rest.len()),
+        Some(c) => c.len_utf8(),
+    };
+    let found = if token_len == 0 {
+        "end of file".to_string()
+    } else {
+        format!("`{}`", &rest[..token_len])
+    };
+    let expected_text = match expected.len() {
+        0 => "unexpected input".to_string(),
+        1 => format!("expected {}", expected[0]),
+        n => format!(
+            "expected {} or {}",
+            expected[..n - 1].join(", "),
+            expected[n - 1]
+        ),
+    };
+    let span = Span::new(file, at, at + token_len);
+    let mut d = Diagnostic::error(
+        "E0001",
+        format!("syntax error: {expected_text}, found {found}"),
+        span,
+    )
+    .label(expected_text);
+    if found == "`+`" && src[at..].starts_with("+-") {
+        d = d.hint("`+-` is the ± of an uncertainty; write `+ -x` for a sum");
+    } else if token_len > 0 && STATEMENT_KEYWORDS.contains(&&rest[..token_len]) {
+        d = d.hint("the previous statement is not finished");
+    }
+    d
+}
+
+/// What a rule looks like to a user, or `None` for rules too internal to mention.
+fn describe(rule: Rule) -> Option<&'static str> {
+    Some(match rule {
+        Rule::stmt_keyword | Rule::stmt => "a statement",
+        Rule::ident | Rule::path | Rule::port_name => "a name",
+        Rule::integer => "an integer",
+        Rule::number => "a number",
+        Rule::string => "a string",
+        Rule::unit | Rule::unit_name | Rule::unit_factor => "a unit",
+        Rule::expr
+        | Rule::product
+        | Rule::unary
+        | Rule::power
+        | Rule::quantity
+        | Rule::call
+        | Rule::matrix
+        | Rule::paren
+        | Rule::neg
+        | Rule::row => "an expression",
+        Rule::tf_expr
+        | Rule::tf_product
+        | Rule::tf_unary
+        | Rule::tf_power
+        | Rule::tf_atom
+        | Rule::tf_call
+        | Rule::tf_paren
+        | Rule::tf_juxt
+        | Rule::tf_matrix
+        | Rule::tf_row => "a transfer function",
+        Rule::sig_expr | Rule::sig_term | Rule::sig_ref | Rule::sig_concat => "a signal",
+        Rule::sig_sign => "`+` or `-`",
+        Rule::add_op => "an operator",
+        Rule::mul_op => "an operator",
+        Rule::item | Rule::point_item | Rule::field_item => "a `key = value` line",
+        Rule::uncertainty | Rule::percent | Rule::plus_minus => {
+            "an uncertainty (`± 5%`, `± 0.1 m`)"
+        }
+        Rule::range => "a range `in [lo, hi]`",
+        Rule::as_angle => "`as angle`",
+        Rule::width | Rule::sig_index => "`[`",
+        Rule::group => "a signal group `[a, b]`",
+        Rule::stable => "`stable`",
+        Rule::minimize => "`minimize`",
+        Rule::bound_op => "`<=`",
+        Rule::block_kind => "a block",
+        _ => return None,
+    })
+}
+
+/// The first byte at or after `pos` that is not whitespace or a comment.
+fn skip_trivia(src: &str, mut pos: usize) -> usize {
+    let bytes = src.as_bytes();
+    while pos < bytes.len() {
+        match bytes[pos] {
+            b' ' | b'\t' | b'\r' | b'\n' => pos += 1,
+            b'/' if bytes.get(pos + 1) == Some(&b'/') => {
+                while pos < bytes.len() && bytes[pos] != b'\n' {
+                    pos += 1;
+                }
+            }
+            _ => break,
+        }
+    }
+    pos
+}
+
+/// The start of the first line after the line of `pos` whose first word is a statement keyword.
+fn next_statement_line(src: &str, pos: usize) -> Option<usize> {
+    let mut line_start = src[pos..].find('\n')? + pos + 1;
+    loop {
+        let line_end = src[line_start..]
+            .find('\n')
+            .map_or(src.len(), |i| line_start + i);
+        let line = src[line_start..line_end].trim_start();
+        let word: String = line
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+            .collect();
+        if STATEMENT_KEYWORDS.contains(&word.as_str()) {
+            return Some(line_start + (line_end - line_start - line.len()));
+        }
+        if line_end >= src.len() {
+            return None;
+        }
+        line_start = line_end + 1;
+    }
+}
+
+/// The offset of the first bracket that is nested more than [`MAX_NESTING`] deep.
+fn too_deep(src: &str) -> Option<usize> {
+    let mut depth = 0usize;
+    for (i, c) in src.char_indices() {
+        match c {
+            '(' | '[' | '{' => {
+                depth += 1;
+                if depth > MAX_NESTING {
+                    return Some(i);
+                }
+            }
+            ')' | ']' | '}' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+    }
+    None
+}
+
+/// The end of the last byte of `start..end` that is not whitespace or inside a comment.
+fn content_end(src: &str, start: usize, end: usize) -> usize {
+    let b = src.as_bytes();
+    let end = end.min(b.len());
+    let (mut i, mut last) = (start, start);
+    while i < end {
+        match b[i] {
+            b' ' | b'\t' | b'\r' | b'\n' => i += 1,
+            b'/' if b.get(i + 1) == Some(&b'/') => {
+                while i < end && b[i] != b'\n' {
+                    i += 1;
+                }
+            }
+            b'"' => {
+                i += 1;
+                while i < end && b[i] != b'"' && b[i] != b'\n' {
+                    i += 1;
+                }
+                i = (i + 1).min(end);
+                last = i;
+            }
+            _ => {
+                i += 1;
+                last = i;
+            }
+        }
+    }
+    last
+}
+
+/// All `//` comments, skipping string literals.
+fn scan_comments(file: FileId, src: &str) -> Vec<Comment> {
+    let mut comments = Vec::new();
+    let bytes = src.as_bytes();
+    let mut i = 0;
+    let mut in_string = false;
+    while i < bytes.len() {
+        match bytes[i] {
+            b'"' => in_string = !in_string,
+            b'\n' => in_string = false,
+            b'/' if !in_string && bytes.get(i + 1) == Some(&b'/') => {
+                let end = src[i..].find('\n').map_or(src.len(), |e| i + e);
+                let text = src[i..end].trim_end().to_string();
+                comments.push(Comment {
+                    span: Span::new(file, i, i + text.len()),
+                    text,
+                });
+                i = end;
+                continue;
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    comments
+}
+
+struct Builder<'s> {
+    src: &'s str,
+    file: FileId,
+    base: usize,
+    depth_error: Option<usize>,
+}
+
+type P<'a> = Pair<'a, Rule>;
+
+impl Builder<'_> {
+    /// The span of a pair, without the whitespace and comments pest lets trail into it.
+    fn span(&self, p: &P) -> Span {
+        let s = p.as_span();
+        let (start, end) = (self.base + s.start(), self.base + s.end());
+        Span::new(self.file, start, content_end(self.src, start, end))
+    }
+
+    fn ident(&self, p: P) -> Ident {
+        Ident {
+            name: p.as_str().to_string(),
+            span: self.span(&p),
+        }
+    }
+
+    fn integer(&self, p: P) -> Integer {
+        Integer {
+            value: p.as_str().parse().unwrap_or(u32::MAX),
+            span: self.span(&p),
+        }
+    }
+
+    fn number(&self, p: P) -> Number {
+        Number {
+            text: p.as_str().to_string(),
+            value: p.as_str().parse().unwrap_or(f64::NAN),
+            span: self.span(&p),
+        }
+    }
+
+    fn string(&self, p: P) -> StrLit {
+        let span = self.span(&p);
+        let value = p
+            .into_inner()
+            .next()
+            .map_or(String::new(), |i| i.as_str().to_string());
+        StrLit { value, span }
+    }
+
+    fn path(&self, p: P) -> Path {
+        let span = self.span(&p);
+        Path {
+            segments: p.into_inner().map(|s| self.ident(s)).collect(),
+            span,
+        }
+    }
+
+    fn statement(&mut self, stmt: P) -> Statement {
+        let span_all = self.span(&stmt);
+        let Some(p) = stmt.into_inner().next() else {
+            unreachable!("grammar: stmt always wraps one statement")
+        };
+        let span = self.span(&p);
+        let rule = p.as_rule();
+        let mut it = p.into_inner().peekable();
+        let kind = match rule {
+            Rule::model_stmt => {
+                let name = self.ident(it.next().expect("grammar: model name"));
+                StmtKind::Model {
+                    name,
+                    title: it.next().map(|s| self.string(s)),
+                }
+            }
+            Rule::import_stmt => StmtKind::Import {
+                path: self.string(it.next().expect("grammar: import path")),
+            },
+            Rule::const_stmt | Rule::let_stmt => {
+                let name = self.ident(it.next().expect("grammar: name"));
+                let value = self.expr(it.next().expect("grammar: value"), 0);
+                if rule == Rule::const_stmt {
+                    StmtKind::Const { name, value }
+                } else {
+                    StmtKind::Let { name, value }
+                }
+            }
+            Rule::param_stmt => {
+                let name = self.ident(it.next().expect("grammar: param name"));
+                let (mut nominal, mut uncertainty, mut angle) = (None, None, false);
+                for q in it {
+                    match q.as_rule() {
+                        Rule::expr => nominal = Some(self.expr(q, 0)),
+                        Rule::uncertainty => uncertainty = Some(self.uncertainty(q)),
+                        _ => angle = true,
+                    }
+                }
+                StmtKind::Param {
+                    name,
+                    nominal,
+                    uncertainty,
+                    angle,
+                }
+            }
+            Rule::tunable_stmt => {
+                let q = it.next().expect("grammar: tunable body");
+                let tf = q.as_rule() == Rule::tunable_tf;
+                let mut it = q.into_inner();
+                let name = self.ident(it.next().expect("grammar: tunable name"));
+                if tf {
+                    let order = self.integer(it.next().expect("grammar: order"));
+                    let value = self.expr(it.next().expect("grammar: tf"), 0);
+                    StmtKind::TunableTf {
+                        name,
+                        order,
+                        value,
+                        stable: it.next().is_some(),
+                    }
+                } else {
+                    let nominal = self.expr(it.next().expect("grammar: nominal"), 0);
+                    let range = self.range(it.next().expect("grammar: range"));
+                    StmtKind::TunableScalar {
+                        name,
+                        nominal,
+                        range,
+                    }
+                }
+            }
+            Rule::block_stmt => {
+                let kind = match it.next().expect("grammar: block kind").as_str() {
+                    "body" => BlockKind::Body,
+                    "bifilar" => BlockKind::Bifilar,
+                    "joint" => BlockKind::Joint,
+                    _ => BlockKind::Gimbal,
+                };
+                let name = self.ident(it.next().expect("grammar: block name"));
+                let items = it.map(|i| self.item(i)).collect();
+                StmtKind::Block { kind, name, items }
+            }
+            Rule::input_stmt => {
+                let name = self.ident(it.next().expect("grammar: input name"));
+                let width = it
+                    .next()
+                    .map(|w| self.integer(w.into_inner().next().expect("grammar: width")));
+                StmtKind::Input { name, width }
+            }
+            Rule::load_stmt | Rule::output_stmt | Rule::tf_stmt => {
+                let name = self.ident(it.next().expect("grammar: name"));
+                let value = self.expr(it.next().expect("grammar: value"), 0);
+                match rule {
+                    Rule::load_stmt => StmtKind::Load { name, value },
+                    Rule::output_stmt => StmtKind::Output { name, value },
+                    _ => StmtKind::Tf { name, value },
+                }
+            }
+            Rule::signal_stmt => {
+                let name = self.ident(it.next().expect("grammar: signal name"));
+                StmtKind::Signal {
+                    name,
+                    value: self.sig_expr(it.next().expect("grammar: signal")),
+                }
+            }
+            Rule::delay_stmt => {
+                let name = self.ident(it.next().expect("grammar: delay name"));
+                let width = if it.peek().is_some_and(|q| q.as_rule() == Rule::width) {
+                    it.next()
+                        .and_then(|w| w.into_inner().next())
+                        .map(|w| self.integer(w))
+                } else {
+                    None
+                };
+                let time = self.expr(it.next().expect("grammar: delay time"), 0);
+                let order = self.integer(it.next().expect("grammar: pade order"));
+                StmtKind::Delay {
+                    name,
+                    width,
+                    time,
+                    order,
+                }
+            }
+            Rule::connect_stmt => {
+                let from = self.sig_expr(it.next().expect("grammar: source"));
+                StmtKind::Connect {
+                    from,
+                    to: self.path(it.next().expect("grammar: destination")),
+                }
+            }
+            Rule::requirement_stmt => {
+                let name = self.ident(it.next().expect("grammar: requirement name"));
+                let mut minimize = false;
+                if it.peek().is_some_and(|q| q.as_rule() == Rule::minimize) {
+                    minimize = true;
+                    it.next();
+                }
+                let group = it.next().expect("grammar: group");
+                let inputs = group.into_inner().map(|q| self.path(q)).collect();
+                let output = self.path(it.next().expect("grammar: output"));
+                let (mut weight, mut bound) = (None, None);
+                while let Some(q) = it.next() {
+                    match q.as_rule() {
+                        Rule::path => weight = Some(self.path(q)),
+                        _ => {
+                            let op = if q.as_str() == "<" {
+                                BoundOp::Lt
+                            } else {
+                                BoundOp::Le
+                            };
+                            let value = self.expr(it.next().expect("grammar: bound"), 0);
+                            bound = Some((op, value));
+                        }
+                    }
+                }
+                StmtKind::Requirement {
+                    name,
+                    minimize,
+                    inputs,
+                    output,
+                    weight,
+                    bound,
+                }
+            }
+            other => unreachable!("grammar: unexpected statement rule {other:?}"),
+        };
+        let _ = span_all;
+        Statement { kind, span }
+    }
+
+    fn uncertainty(&mut self, p: P) -> Uncertainty {
+        let q = p.into_inner().next().expect("grammar: uncertainty");
+        let span = self.span(&q);
+        match q.as_rule() {
+            Rule::percent => Uncertainty::Percent {
+                percent: self.number(q.into_inner().next().expect("grammar: %")),
+                span,
+            },
+            Rule::plus_minus => Uncertainty::PlusMinus {
+                delta: self.expr(q.into_inner().next().expect("grammar: ±"), 0),
+                span,
+            },
+            _ => self.range(q),
+        }
+    }
+
+    fn range(&mut self, q: P) -> Uncertainty {
+        let span = self.span(&q);
+        let mut it = q.into_inner();
+        let lower = self.expr(it.next().expect("grammar: lower bound"), 0);
+        let upper = self.expr(it.next().expect("grammar: upper bound"), 0);
+        let unit = it.next().map(|u| self.unit(u));
+        Uncertainty::Range {
+            lower,
+            upper,
+            unit,
+            span,
+        }
+    }
+
+    fn item(&mut self, p: P) -> Item {
+        let q = p.into_inner().next().expect("grammar: item");
+        let span = self.span(&q);
+        let point = q.as_rule() == Rule::point_item;
+        let mut it = q.into_inner();
+        let name = self.ident(it.next().expect("grammar: item name"));
+        let value = self.expr(it.next().expect("grammar: item value"), 0);
+        let kind = if point {
+            ItemKind::Point { name, value }
+        } else {
+            ItemKind::Field { key: name, value }
+        };
+        Item { kind, span }
+    }
+
+    fn unit(&self, p: P) -> Unit {
+        let span = self.span(&p);
+        let mut factors = Vec::new();
+        let mut divide = false;
+        for q in p.into_inner() {
+            match q.as_rule() {
+                Rule::unit_op => divide = q.as_str() == "/",
+                _ => {
+                    let mut it = q.into_inner();
+                    let name = it.next().map_or(String::new(), |n| n.as_str().to_string());
+                    let power = it
+                        .next()
+                        .map_or(1, |e| e.as_str().parse().unwrap_or(i32::MAX));
+                    factors.push(UnitFactor {
+                        name,
+                        power,
+                        divide,
+                    });
+                }
+            }
+        }
+        Unit { factors, span }
+    }
+
+    fn mk(&mut self, kind: ExprKind, span: Span, depth: usize) -> Expr {
+        if depth > MAX_EXPR_DEPTH && self.depth_error.is_none() {
+            self.depth_error = Some(span.start);
+        }
+        Expr { kind, span }
+    }
+
+    /// Builds any expression rule (value or transfer function). `depth` bounds the tree height.
+    fn expr(&mut self, p: P, depth: usize) -> Expr {
+        let span = self.span(&p);
+        match p.as_rule() {
+            Rule::expr | Rule::tf_expr | Rule::product | Rule::tf_product => {
+                let mut it = p.into_inner();
+                let mut acc = self.expr(it.next().expect("grammar: operand"), depth + 1);
+                let mut level = depth;
+                while let Some(q) = it.next() {
+                    level += 1;
+                    let (op, rhs) = match q.as_rule() {
+                        Rule::add_op | Rule::mul_op => {
+                            let op = match q.as_str() {
+                                "+" => BinOp::Add,
+                                "-" => BinOp::Sub,
+                                "*" => BinOp::Mul,
+                                _ => BinOp::Div,
+                            };
+                            (
+                                op,
+                                self.expr(it.next().expect("grammar: operand"), depth + 1),
+                            )
+                        }
+                        _ => (BinOp::Juxt, self.expr(q, depth + 1)),
+                    };
+                    let s = acc.span.to(rhs.span);
+                    acc = self.mk(ExprKind::Binary(op, Box::new(acc), Box::new(rhs)), s, level);
+                }
+                acc
+            }
+            Rule::tf_juxt => self.expr(p.into_inner().next().expect("grammar: juxt"), depth + 1),
+            Rule::unary | Rule::tf_unary => {
+                let inner: Vec<P> = p.into_inner().collect();
+                let negs: Vec<Span> = inner
+                    .iter()
+                    .filter(|q| q.as_rule() == Rule::neg)
+                    .map(|q| self.span(q))
+                    .collect();
+                let last = inner.into_iter().last().expect("grammar: unary operand");
+                let mut e = self.expr(last, depth + negs.len() + 1);
+                for (k, n) in negs.iter().enumerate().rev() {
+                    let s = n.to(e.span);
+                    e = self.mk(ExprKind::Neg(Box::new(e)), s, depth + k);
+                }
+                e
+            }
+            Rule::power | Rule::tf_power => {
+                let mut it = p.into_inner();
+                let base = self.expr(it.next().expect("grammar: base"), depth + 1);
+                match it.next() {
+                    None => base,
+                    Some(q) => {
+                        let exponent = if q.as_rule() == Rule::integer {
+                            let n = self.number(q);
+                            let s = n.span;
+                            Expr {
+                                kind: ExprKind::Number(n),
+                                span: s,
+                            }
+                        } else {
+                            self.expr(q, depth + 1)
+                        };
+                        self.mk(
+                            ExprKind::Pow(Box::new(base), Box::new(exponent)),
+                            span,
+                            depth,
+                        )
+                    }
+                }
+            }
+            Rule::quantity => {
+                let mut it = p.into_inner();
+                let e = self.expr(it.next().expect("grammar: quantity"), depth + 1);
+                match it.next() {
+                    None => e,
+                    Some(u) => {
+                        let unit = self.unit(u);
+                        self.mk(ExprKind::WithUnit(Box::new(e), unit), span, depth)
+                    }
+                }
+            }
+            Rule::tf_atom => self.expr(p.into_inner().next().expect("grammar: atom"), depth),
+            Rule::number => Expr {
+                kind: ExprKind::Number(self.number(p)),
+                span,
+            },
+            Rule::path => Expr {
+                kind: ExprKind::Path(self.path(p)),
+                span,
+            },
+            Rule::call | Rule::tf_call => {
+                let mut it = p.into_inner();
+                let func = self.ident(it.next().expect("grammar: function name"));
+                let args = it.map(|a| self.expr(a, depth + 1)).collect();
+                self.mk(ExprKind::Call { func, args }, span, depth)
+            }
+            Rule::matrix | Rule::tf_matrix => {
+                let rows = p
+                    .into_inner()
+                    .map(|row| row.into_inner().map(|e| self.expr(e, depth + 1)).collect())
+                    .collect();
+                self.mk(ExprKind::Matrix(rows), span, depth)
+            }
+            Rule::paren | Rule::tf_paren => {
+                let inner = self.expr(
+                    p.into_inner().next().expect("grammar: parenthesised"),
+                    depth + 1,
+                );
+                self.mk(ExprKind::Paren(Box::new(inner)), span, depth)
+            }
+            other => unreachable!("grammar: unexpected expression rule {other:?}"),
+        }
+    }
+
+    fn sig_expr(&mut self, p: P) -> SigExpr {
+        let span = self.span(&p);
+        let mut terms = Vec::new();
+        let mut sign = None;
+        let mut sign_span: Option<Span> = None;
+        for q in p.into_inner() {
+            match q.as_rule() {
+                Rule::sig_sign => {
+                    sign = Some(if q.as_str() == "+" {
+                        Sign::Plus
+                    } else {
+                        Sign::Minus
+                    });
+                    sign_span = Some(self.span(&q));
+                }
+                _ => {
+                    let term_span = self.span(&q);
+                    let t = q.into_inner().next().expect("grammar: signal term");
+                    let kind = match t.as_rule() {
+                        Rule::sig_concat => {
+                            SigTermKind::Concat(t.into_inner().map(|e| self.sig_expr(e)).collect())
+                        }
+                        _ => {
+                            let mut it = t.into_inner();
+                            let path = self.path(it.next().expect("grammar: signal path"));
+                            let index = it.next().map(|ix| {
+                                let mut it = ix.into_inner();
+                                let a = self.integer(it.next().expect("grammar: index"));
+                                (a, it.next().map(|b| self.integer(b)))
+                            });
+                            SigTermKind::Ref { path, index }
+                        }
+                    };
+                    let s = sign_span.take().map_or(term_span, |ss| ss.to(term_span));
+                    terms.push(SigTerm {
+                        sign: sign.take(),
+                        kind,
+                        span: s,
+                    });
+                }
+            }
+        }
+        SigExpr { terms, span }
+    }
+}
