@@ -99,9 +99,20 @@ fn max_abs(m: MatRef<'_, f64>) -> f64 {
     s
 }
 
-/// Orthonormal basis (columns) of the column space of `m`, with singular values above
-/// `tol` counted as rank.
-fn orth(m: MatRef<'_, f64>, tol: f64) -> Mat<f64> {
+/// Below this fraction of `rel_tol` times the largest entry of the (balanced) LFR, a
+/// singular value is noise whatever the block.
+const NOISE_FLOOR: f64 = 1e-4;
+
+/// Rank decision: a singular value counts when above `rel` times the largest one of the
+/// same matrix and above the absolute `floor`.
+#[derive(Debug, Clone, Copy)]
+struct RankTol {
+    rel: f64,
+    floor: f64,
+}
+
+/// Orthonormal basis (columns) of the column space of `m` (rank decided by `tol`).
+fn orth(m: MatRef<'_, f64>, tol: RankTol) -> Mat<f64> {
     if m.nrows() == 0 || m.ncols() == 0 {
         return Mat::zeros(m.nrows(), 0);
     }
@@ -109,7 +120,9 @@ fn orth(m: MatRef<'_, f64>, tol: f64) -> Mat<f64> {
         .thin_svd()
         .expect("invariant: SVD of a finite matrix converges");
     let s = svd.S().column_vector();
-    let rank = (0..s.nrows()).filter(|&i| s[i] > tol).count();
+    let top = if s.nrows() > 0 { s[0] } else { 0.0 };
+    let threshold = (tol.rel * top).max(tol.floor);
+    let rank = (0..s.nrows()).filter(|&i| s[i] > threshold).count();
     svd.U().subcols(0, rank).to_owned()
 }
 
@@ -445,15 +458,62 @@ impl Lfr {
     /// orthonormal block basis `T` of `V` keeps `X(δ)`: `(TᵀAT, TᵀB, CT, D)`. The dual step
     /// does the same on `(Aᵀ, Cᵀ, Bᵀ)`.
     pub fn reduce(&self, rel_tol: f64) -> Self {
-        let g = self.grouped();
+        let g = self.grouped().balanced();
         let scale = max_abs(g.a.as_ref())
             .max(max_abs(g.b.as_ref()))
             .max(max_abs(g.c.as_ref()))
             .max(max_abs(g.d.as_ref()))
             .max(f64::MIN_POSITIVE);
-        let tol = rel_tol * scale;
+        let tol = RankTol {
+            rel: rel_tol,
+            floor: NOISE_FLOOR * rel_tol * scale,
+        };
         let r = g.project_reachable(tol);
         r.dual().project_reachable(tol).dual()
+    }
+
+    /// A diagonal similarity on the Δ channels, by powers of two, that balances the row norms
+    /// of `[A B]` against the column norms of `[A; C]` (as LAPACK's `gebal` does for a
+    /// matrix). `X(δ)` is unchanged (Δ is diagonal, so it commutes with the scaling); rank
+    /// decisions then see every channel at its own scale.
+    fn balanced(&self) -> Self {
+        let q = self.channels.len();
+        let mut out = self.clone();
+        for _ in 0..20 {
+            let mut changed = false;
+            for i in 0..q {
+                let row: f64 = (0..q).map(|j| out.a[(i, j)].powi(2)).sum::<f64>()
+                    + (0..out.b.ncols())
+                        .map(|j| out.b[(i, j)].powi(2))
+                        .sum::<f64>();
+                let col: f64 = (0..q).map(|j| out.a[(j, i)].powi(2)).sum::<f64>()
+                    + (0..out.c.nrows())
+                        .map(|j| out.c[(j, i)].powi(2))
+                        .sum::<f64>();
+                if row == 0.0 || col == 0.0 {
+                    continue;
+                }
+                // t with row/t ≈ col·t, rounded to a power of two.
+                let t = 2f64.powi(((row.sqrt() / col.sqrt()).log2() / 2.0).round() as i32);
+                if t != 1.0 {
+                    changed = true;
+                    for j in 0..q {
+                        out.a[(i, j)] /= t;
+                        out.a[(j, i)] *= t;
+                    }
+                    for j in 0..out.b.ncols() {
+                        out.b[(i, j)] /= t;
+                    }
+                    for j in 0..out.c.nrows() {
+                        out.c[(j, i)] *= t;
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        out
     }
 
     /// `(Aᵀ, Cᵀ, Bᵀ, Dᵀ)`: the LFR of `X(δ)ᵀ` (Δ is diagonal, so push-through applies).
@@ -468,7 +528,7 @@ impl Lfr {
     }
 
     /// Projects a grouped LFR on its reachable block-structured subspace.
-    fn project_reachable(&self, tol: f64) -> Self {
+    fn project_reachable(&self, tol: RankTol) -> Self {
         let q = self.channels.len();
         if q == 0 {
             return self.clone();

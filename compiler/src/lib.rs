@@ -15,5 +15,6 @@
 //!   numbers (the direct numeric model) and exact rational functions of δ.
 
 pub mod lfr;
+pub mod lft_model;
 pub mod mechanics;
 pub mod symbolic;

@@ -8,6 +8,7 @@ use skychain_compiler::mechanics::assembly::{SecondOrderModel, assemble};
 use skychain_compiler::mechanics::chain::{
     Axis, Buoyancy, Chain, Element, ElementKind, Joint, PointRef,
 };
+use skychain_compiler::mechanics::modes::{ModeKind, modes};
 
 const G: f64 = 9.81;
 
@@ -230,6 +231,13 @@ pub fn fireball(data: &Value, gondola: Gondola) -> Chain<f64> {
         centre: v3(&b1["cob_m"]),
     });
     elements[0].added_mass = Some(0.5 * total);
+    let rot = data["parameters"]["balloon_rot_damping"]["value"]
+        .as_f64()
+        .unwrap();
+    let yaw = data["parameters"]["balloon_yaw_damping"]["value"]
+        .as_f64()
+        .unwrap();
+    elements[0].damping = Some(diag(rot, rot, yaw));
     let joints = data["derived_nominal"]["joints"]
         .as_array()
         .unwrap()
@@ -321,5 +329,57 @@ fn fireball_pendulum_modes_match_the_reference() {
                 );
             }
         }
+    }
+}
+
+#[test]
+fn fireball_damped_modes_and_labels() {
+    let data = reference();
+    let g = &data["results"]["gondola_totals_by_ballast"]["250"];
+    let f = |k: &str| g[k].as_f64().unwrap();
+    let chain = fireball(
+        &data,
+        (f("mass_kg"), f("cog_z_m"), f("Jxx"), f("Jyy"), f("Jzz")),
+    );
+    let model = assemble(&chain).unwrap();
+    let all = modes(&model).unwrap();
+    let reference = &data["results"]["nominal"]["pendulum_xz"];
+    let zetas: Vec<f64> = reference["damping_ratios"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let omegas: Vec<f64> = reference["damped_natural_frequencies_rad_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let ours: Vec<_> = all
+        .iter()
+        .filter(|m| m.kind == ModeKind::PendulumY && m.eigenvalue.im > 0.0)
+        .collect();
+    for (k, (z, w)) in zetas.iter().zip(&omegas).enumerate() {
+        let m = ours[k];
+        assert!(
+            (m.zeta / z - 1.0).abs() < 1e-6,
+            "mode {k}: ζ {} vs {z}",
+            m.zeta
+        );
+        assert!(
+            (m.omega / w - 1.0).abs() < 1e-6 || (m.eigenvalue.im / w - 1.0).abs() < 1e-6,
+            "mode {k}: ω {} vs {w}",
+            m.omega
+        );
+    }
+    // Both pendulum planes, the torsion and the free motions are all there.
+    for kind in [
+        ModeKind::PendulumX,
+        ModeKind::PendulumY,
+        ModeKind::Torsion,
+        ModeKind::RigidBody,
+    ] {
+        assert!(all.iter().any(|m| m.kind == kind), "no {kind:?} mode");
     }
 }

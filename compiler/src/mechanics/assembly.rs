@@ -575,7 +575,6 @@ fn invert_length<S: Scalar>(length: &S, name: &str) -> Result<S, AssemblyError> 
 /// For each element, the net downward force (N) carried at its top: the weight of its
 /// subtree (itself included) minus the buoyancy in it.
 fn subtree_weights<S: Scalar>(chain: &Chain<S>, parent: &[Option<usize>]) -> Vec<S> {
-    let n = chain.elements.len();
     let own: Vec<S> = chain
         .elements
         .iter()
@@ -588,20 +587,12 @@ fn subtree_weights<S: Scalar>(chain: &Chain<S>, parent: &[Option<usize>]) -> Vec
         })
         .collect();
     let mut total = own.clone();
-    for (e, item) in total.iter_mut().enumerate() {
-        // Add every strict descendant of e.
-        for d in 0..n {
-            if d == e {
-                continue;
-            }
-            let mut x = d;
-            while let Some(j) = parent[x] {
-                x = chain.joints[j].at.element;
-                if x == e {
-                    *item = item.plus(&own[d]);
-                    break;
-                }
-            }
+    for (d, w) in own.iter().enumerate() {
+        // Add d's own load to every strict ancestor of d.
+        let mut x = d;
+        while let Some(j) = parent[x] {
+            x = chain.joints[j].at.element;
+            total[x] = total[x].plus(w);
         }
     }
     total

@@ -28,6 +28,7 @@
 
 pub mod assembly;
 pub mod chain;
+pub mod modes;
 
 use crate::symbolic::Rational;
 

@@ -7,11 +7,13 @@
 //! approximation. The multibody assembly computes its matrices in [`Rational`] and the
 //! realisation turns them into one LFR over the whole parameter box.
 
+mod matrix;
 mod param;
 mod poly;
 mod rational;
 mod realize;
 
+pub use matrix::realize_poly_matrix;
 pub use param::{ParamMap, ParamMapError};
 pub use poly::{Monomial, Poly};
 pub use rational::{Rational, RationalError};

@@ -11,6 +11,8 @@
 
 use thiserror::Error;
 
+use skychain_runtime::uncertain::{UncertainParameter, normalisation_coefficients};
+
 use super::poly::Poly;
 use super::rational::Rational;
 
@@ -36,21 +38,13 @@ pub enum ParamMapError {
     AngleValue,
 }
 
-/// The normalisation of one uncertain parameter (index `index` into δ).
+/// The normalisation of one uncertain parameter (index `index` into δ). The numeric maps
+/// (physical ↔ δ) are the runtime's [`UncertainParameter`] ones, so that the compiled model
+/// and the runtime agree by construction; this type adds the symbolic side.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParamMap {
     index: usize,
-    nominal: f64,
-    lower: f64,
-    upper: f64,
-    angle: bool,
-}
-
-/// `(p₀, b, c)` of `p = (p₀ + b δ)/(1 + c δ)` through (−1, lo), (0, nom), (1, hi).
-fn bilinear(nom: f64, lo: f64, hi: f64) -> (f64, f64, f64) {
-    let c = (2.0 * nom - hi - lo) / (hi - lo);
-    let b = hi * (1.0 + c) - nom;
-    (nom, b, c)
+    param: UncertainParameter,
 }
 
 impl ParamMap {
@@ -77,11 +71,20 @@ impl ParamMap {
         }
         Ok(Self {
             index,
-            nominal,
-            lower,
-            upper,
-            angle,
+            param: UncertainParameter {
+                name: String::new(),
+                unit: String::new(),
+                nominal,
+                lower,
+                upper,
+                angle,
+            },
         })
+    }
+
+    /// The runtime's description of this parameter (name and unit left empty).
+    pub fn parameter(&self) -> &UncertainParameter {
+        &self.param
     }
 
     /// Index of this parameter's δ.
@@ -89,39 +92,22 @@ impl ParamMap {
         self.index
     }
 
-    /// The quantity the δ map acts on: the value, or `tan(θ/2)` for an angle.
-    fn mapped_range(&self) -> (f64, f64, f64) {
-        if self.angle {
-            let t = |x: f64| (x / 2.0).tan();
-            (t(self.nominal), t(self.lower), t(self.upper))
-        } else {
-            (self.nominal, self.lower, self.upper)
-        }
-    }
-
-    fn is_centred(nom: f64, lo: f64, hi: f64) -> bool {
-        (2.0 * nom - lo - hi).abs() <= 1e-14 * (hi - lo).abs().max(nom.abs())
-    }
-
     /// The mapped quantity (`p` or `t`) as a rational function of δ.
     fn mapped(&self) -> Rational {
-        let (nom, lo, hi) = self.mapped_range();
+        let (nom, lo, hi) = self.param.mapped_range();
+        let (p0, b, c) = normalisation_coefficients(nom, lo, hi);
         let d = Poly::var(self.index);
-        if Self::is_centred(nom, lo, hi) {
-            Poly::constant(nom).add(&d.scale((hi - lo) / 2.0)).into()
-        } else {
-            let (p0, b, c) = bilinear(nom, lo, hi);
-            Rational::new(
-                Poly::constant(p0).add(&d.scale(b)),
-                Poly::constant(1.0).add(&d.scale(c)),
-            )
-            .expect("invariant: 1 + cδ is not the zero polynomial")
+        let num = Poly::constant(p0).add(&d.scale(b));
+        if c == 0.0 {
+            return num.into();
         }
+        Rational::new(num, Poly::constant(1.0).add(&d.scale(c)))
+            .expect("invariant: 1 + cδ is not the zero polynomial")
     }
 
     /// The physical value `p(δ)`. Fails for an angle parameter (see [`Self::sin`]).
     pub fn value(&self) -> Result<Rational, ParamMapError> {
-        if self.angle {
+        if self.param.angle {
             return Err(ParamMapError::AngleValue);
         }
         Ok(self.mapped())
@@ -129,7 +115,7 @@ impl ParamMap {
 
     /// `tan(θ/2)` for an angle parameter, `tan(p/2)` is not rational otherwise.
     pub fn tan_half(&self) -> Result<Rational, ParamMapError> {
-        if !self.angle {
+        if !self.param.angle {
             return Err(ParamMapError::AngleValue);
         }
         Ok(self.mapped())
@@ -171,31 +157,13 @@ impl ParamMap {
 
     /// The physical value (radians for an angle) at a normalised δ.
     pub fn to_physical(&self, delta: f64) -> f64 {
-        let mut d = vec![0.0; self.index + 1];
-        d[self.index] = delta;
-        let x = self
-            .mapped()
-            .eval(&d)
-            .expect("invariant: |cδ| < 1 on [−1, 1]");
-        if self.angle { 2.0 * x.atan() } else { x }
+        self.param.to_physical(delta)
     }
 
     /// The normalised δ of a physical value (radians for an angle); the inverse of
     /// [`Self::to_physical`].
     pub fn to_delta(&self, physical: f64) -> f64 {
-        let (nom, lo, hi) = self.mapped_range();
-        let x = if self.angle {
-            (physical / 2.0).tan()
-        } else {
-            physical
-        };
-        if Self::is_centred(nom, lo, hi) {
-            (x - nom) / ((hi - lo) / 2.0)
-        } else {
-            let (p0, b, c) = bilinear(nom, lo, hi);
-            // x (1 + cδ) = p0 + bδ  ⇒  δ = (x − p0)/(b − c x)
-            (x - p0) / (b - c * x)
-        }
+        self.param.to_delta(physical)
     }
 }
 
