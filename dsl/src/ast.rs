@@ -110,6 +110,9 @@ pub enum StmtKind {
         value: Expr,
         stable: bool,
     },
+    /// `gravity = EXPR`: the gravitational acceleration (m/s², positive), downwards along −z of
+    /// R0. `keyword` is the span of the word `gravity`.
+    Gravity { keyword: Span, value: Expr },
     /// `body|bifilar|joint|gimbal NAME { ITEM* }`
     Block {
         kind: BlockKind,
@@ -150,7 +153,10 @@ impl StmtKind {
     /// The declared name, for the statements that declare one.
     pub fn name(&self) -> Option<&Ident> {
         match self {
-            StmtKind::Model { .. } | StmtKind::Import { .. } | StmtKind::Connect { .. } => None,
+            StmtKind::Model { .. }
+            | StmtKind::Import { .. }
+            | StmtKind::Gravity { .. }
+            | StmtKind::Connect { .. } => None,
             StmtKind::Const { name, .. }
             | StmtKind::Let { name, .. }
             | StmtKind::Param { name, .. }

@@ -111,6 +111,7 @@ impl Formatter<'_> {
             StmtKind::Import { path } => format!("import \"{}\"", path.value),
             StmtKind::Const { name, value } => format!("const {} = {}", name.name, expr(value)),
             StmtKind::Let { name, value } => format!("let {} = {}", name.name, expr(value)),
+            StmtKind::Gravity { value, .. } => format!("gravity = {}", expr(value)),
             StmtKind::Param {
                 name,
                 nominal,

@@ -169,6 +169,9 @@ pub enum Dynamics {
     Forward,
     /// Body whose motion is imposed by its parent joint (inverse dynamics).
     Inverse,
+    /// Root body held fixed in R0 (the ground a pendulum hangs from): it does not move, so its
+    /// mass and inertia play no part; the reactions at its joints are not states.
+    Fixed,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -415,6 +418,12 @@ pub struct Module {
     pub title: Option<String>,
     pub exprs: ExprArena,
     pub params: Vec<Param>,
+    /// The gravitational acceleration `gravity = ...` (m/s², scalar, positive over the
+    /// parameter box), downwards along −z of R0. Present whenever the model has a body or a
+    /// bi-filar.
+    pub gravity: Option<Value>,
+    /// Where `gravity` is declared (the keyword).
+    pub gravity_span: Option<Span>,
     /// Constants, folded to literals (listed for reading; uses are already literals).
     pub consts: Vec<Let>,
     pub lets: Vec<Let>,
@@ -506,6 +515,9 @@ impl Module {
                 l.value.dim,
                 self.let_definition(&l.value)
             );
+        }
+        if let Some(g) = &self.gravity {
+            let _ = writeln!(o, "gravity: {} = {}", g.dim, self.value(g));
         }
         for b in &self.bodies {
             let _ = writeln!(o, "body {} ({:?})", b.name, b.dynamics);

@@ -32,9 +32,15 @@
 //!   t = tan(θ/2), range strictly inside ±180°) and `Tunable` (a synthesis variable with
 //!   bounds, starting at nominal). The nominal of an uncertain parameter lies in its range and
 //!   the range has positive width.
+//! * **Gravity** ([`ir::Module::gravity`], declared at [`ir::Module::gravity_span`]): the
+//!   gravitational acceleration, a scalar value in m/s² (it may depend on uncertain
+//!   parameters), positive over the whole parameter box, acting downwards along −z of R0. At
+//!   most one per model, imports included; `Some` whenever the model has a body or a bi-filar.
 //! * **Mechanics**: [`ir::Body`] (mass, inertia about the CoG in R0 axes, CoG, named points,
-//!   optional buoyancy and its centre, added mass, absolute rotational damping;
-//!   `Forward` dynamics for the free-floating root), [`ir::Bifilar`] (length, top and bottom
+//!   optional buoyancy and its centre, added mass, absolute rotational damping; [`ir::Dynamics`]
+//!   `Forward` for a free-floating root (the balloon), `Fixed` for a root held fixed in R0 (the
+//!   ground a pendulum hangs from), `Inverse` for the others; a model with a body or a bi-filar
+//!   has exactly one root body), [`ir::Bifilar`] (length, top and bottom
 //!   radii, mass, inertia, twist damping; ports `top`/`bottom`), [`ir::Joint`] (parent
 //!   attachment → child attachment, rotation axes, damping and stiffness per axis) and
 //!   [`ir::Gimbal`] (the pointing gimbal on a platform body: rotation sequence, equilibrium

@@ -27,6 +27,7 @@ pub const STATEMENT_KEYWORDS: &[&str] = &[
     "let",
     "param",
     "tunable",
+    "gravity",
     "body",
     "bifilar",
     "joint",
@@ -40,6 +41,15 @@ pub const STATEMENT_KEYWORDS: &[&str] = &[
     "connect",
     "requirement",
 ];
+
+/// The words the grammar reserves (`keyword` in chain.pest): they cannot be names.
+fn is_keyword(word: &str) -> bool {
+    STATEMENT_KEYWORDS.contains(&word)
+        || matches!(
+            word,
+            "in" | "as" | "pade" | "order" | "stable" | "minimize" | "weighted" | "point"
+        )
+}
 
 /// Parses one file. Never panics; syntax errors come back as diagnostics next to the statements
 /// that did parse.
@@ -187,8 +197,18 @@ fn syntax_error(
     .label(expected_text);
     if found == "`+`" && src[at..].starts_with("+-") {
         d = d.hint("`+-` is the ± of an uncertainty; write `+ -x` for a sum");
-    } else if token_len > 0 && STATEMENT_KEYWORDS.contains(&&rest[..token_len]) {
-        d = d.hint("the previous statement is not finished");
+    } else if token_len > 0 && is_keyword(&rest[..token_len]) {
+        let line_start = src[..at].rfind('\n').map_or(0, |i| i + 1);
+        if src[line_start..at].trim().is_empty() {
+            if STATEMENT_KEYWORDS.contains(&&rest[..token_len]) {
+                d = d.hint("the previous statement is not finished");
+            }
+        } else if expected.contains(&"a name") {
+            d = d.hint(format!(
+                "`{}` is a keyword, not a name; choose another name",
+                &rest[..token_len]
+            ));
+        }
     }
     d
 }
@@ -440,6 +460,10 @@ impl Builder<'_> {
                     StmtKind::Let { name, value }
                 }
             }
+            Rule::gravity_stmt => StmtKind::Gravity {
+                keyword: Span::new(self.file, span.start, span.start + "gravity".len()),
+                value: self.expr(it.next().expect("grammar: gravity value"), 0),
+            },
             Rule::param_stmt => {
                 let name = self.ident(it.next().expect("grammar: param name"));
                 let (mut nominal, mut uncertainty, mut angle) = (None, None, false);

@@ -12,6 +12,8 @@ impl Dim {
     pub const MASS: Dim = Dim([1, 0, 0, 0]);
     pub const LENGTH: Dim = Dim([0, 1, 0, 0]);
     pub const TIME: Dim = Dim([0, 0, 1, 0]);
+    /// Acceleration, m/s² (gravity).
+    pub const ACCELERATION: Dim = Dim([0, 1, -2, 0]);
     pub const INERTIA: Dim = Dim([1, 2, 0, 0]);
     pub const FORCE: Dim = Dim([1, 1, -2, 0]);
     pub const TORQUE: Dim = Dim([1, 2, -2, 0]);

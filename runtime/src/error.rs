@@ -19,7 +19,10 @@ pub enum LtiError {
     /// An algebraic loop `I - D₂₂ Δ` (or `I - D₁ D₂`) is singular: the interconnection is
     /// not well posed. `signals` names the signals on the loop when known.
     #[error("ill-posed interconnection: algebraic loop through [{}] is singular ({detail})", signals.join(", "))]
-    IllPosed { signals: Vec<String>, detail: String },
+    IllPosed {
+        signals: Vec<String>,
+        detail: String,
+    },
     /// A signal name that the system does not have.
     #[error("unknown signal `{name}` in {context}")]
     UnknownSignal { name: String, context: String },
@@ -27,7 +30,9 @@ pub enum LtiError {
     #[error("duplicate signal `{name}` in {context}")]
     DuplicateSignal { name: String, context: String },
     /// A transfer function with more zeros than poles (no state-space realisation).
-    #[error("transfer function {context} is improper (numerator degree {num_degree} > denominator degree {den_degree})")]
+    #[error(
+        "transfer function {context} is improper (numerator degree {num_degree} > denominator degree {den_degree})"
+    )]
     Improper {
         context: String,
         num_degree: usize,

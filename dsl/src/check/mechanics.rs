@@ -7,8 +7,8 @@ use std::collections::HashMap;
 use crate::ast::{BlockKind, Expr as A, ExprKind, Ident, Item, ItemKind, Path, Span, StmtKind};
 use crate::diagnostic::Diagnostic;
 use crate::ir::{
-    Attach, Axis, Bifilar, BifilarId, Body, BodyId, Dynamics, Gimbal, GimbalId, Joint, JointId,
-    Load, LoadKind, Output, OutputKind, Point, Value,
+    Attach, Axis, Bifilar, BifilarId, Body, BodyId, Dynamics, ExprId, Gimbal, GimbalId, Joint,
+    JointId, Load, LoadKind, Output, OutputKind, Point, Value,
 };
 use crate::units::Dim;
 
@@ -52,6 +52,23 @@ const GIMBAL: &[(&str, bool, Dim, Shape, bool)] = &[
     ("offset", false, Dim::NONE, Shape::Vec3, false),
     ("inertia", false, Dim::INERTIA, Shape::Mat3, true),
 ];
+
+/// A root body: `forward` or `fixed` dynamics.
+pub(crate) struct Root {
+    pub name: String,
+    pub dynamics: Dynamics,
+    /// The value of its `dynamics` field.
+    pub dynamics_span: Span,
+}
+
+impl Root {
+    fn dynamics_word(&self) -> &'static str {
+        match self.dynamics {
+            Dynamics::Fixed => "fixed",
+            _ => "forward",
+        }
+    }
+}
 
 impl Checker<'_> {
     pub(crate) fn check_block(&mut self, stmt: usize) {
@@ -239,38 +256,142 @@ impl Checker<'_> {
                 v.elems.clone()
             };
             for x in diagonal {
-                let nominal = self.m.eval_nominal(x);
-                let (lo, _) = super::interval::eval(&self.m, x, &|p| (p.lower, p.upper));
-                if nominal <= 0.0 {
-                    self.err(
-                        Diagnostic::error(
-                            "E0401",
-                            format!("`{}` must be positive", key.name),
-                            e.span,
-                        )
-                        .label(format!("nominal value {nominal} {dim}"))
-                        .hint("masses, inertias and lengths are positive"),
-                    );
-                    return None;
-                }
-                if lo <= 0.0 {
-                    self.err(
-                        Diagnostic::error(
-                            "E0402",
-                            format!(
-                                "`{}` can be non-positive over the parameter ranges",
-                                key.name
-                            ),
-                            e.span,
-                        )
-                        .label(format!("down to {lo} {dim}"))
-                        .hint("narrow the ranges of the parameters it depends on"),
-                    );
+                if !self.positive(
+                    key,
+                    e.span,
+                    x,
+                    dim,
+                    "masses, inertias and lengths are positive",
+                ) {
                     return None;
                 }
             }
         }
         Some(v)
+    }
+
+    /// Whether `x` (the value of `key`, written at `at`) is positive at the nominal point
+    /// (else E0401 with `hint`) and over the whole parameter box (else E0402).
+    fn positive(&mut self, key: &Ident, at: Span, x: ExprId, dim: Dim, hint: &str) -> bool {
+        let nominal = self.m.eval_nominal(x);
+        let (lo, _) = super::interval::eval(&self.m, x, &|p| (p.lower, p.upper));
+        if nominal <= 0.0 {
+            self.err(
+                Diagnostic::error("E0401", format!("`{}` must be positive", key.name), at)
+                    .label(format!("nominal value {nominal} {dim}"))
+                    .hint(hint.to_string()),
+            );
+            return false;
+        }
+        if lo <= 0.0 {
+            self.err(
+                Diagnostic::error(
+                    "E0402",
+                    format!(
+                        "`{}` can be non-positive over the parameter ranges",
+                        key.name
+                    ),
+                    at,
+                )
+                .label(format!("down to {lo} {dim}"))
+                .hint("narrow the ranges of the parameters it depends on"),
+            );
+            return false;
+        }
+        true
+    }
+
+    /// `gravity = EXPR`: one per model (imports included), an acceleration, positive.
+    pub(crate) fn check_gravity(&mut self) {
+        let stmts = self.stmts;
+        for s in stmts {
+            let StmtKind::Gravity { keyword, value } = &s.kind else {
+                continue;
+            };
+            if let Some(first) = self.m.gravity_span {
+                self.err(
+                    Diagnostic::error("E0102", "`gravity` is defined twice", *keyword)
+                        .label("defined again here")
+                        .with(first, "first defined here")
+                        .hint("a model has one `gravity`, across its imported files"),
+                );
+                continue;
+            }
+            self.m.gravity_span = Some(*keyword);
+            let key = Ident {
+                name: "gravity".to_string(),
+                span: *keyword,
+            };
+            let Some(v) = self.typed(&key, value, Dim::ACCELERATION, Shape::Scalar, false) else {
+                continue;
+            };
+            if self.positive(
+                &key,
+                value.span,
+                v.elems[0],
+                Dim::ACCELERATION,
+                "gravity is the downward acceleration along −z of R0: positive, e.g. `gravity = 9.81 m/s^2`",
+            ) {
+                self.m.gravity = Some(v);
+            }
+        }
+    }
+
+    /// A model with mechanics has a `gravity` and exactly one root body (`forward` or `fixed`
+    /// dynamics). Skipped when a file did not parse: the missing statement may be the broken one.
+    pub(crate) fn check_gravity_present_and_root(&mut self) {
+        let stmts = self.stmts;
+        let roots = std::mem::take(&mut self.roots);
+        if let [first, rest @ ..] = roots.as_slice() {
+            for r in rest {
+                self.err(
+                    Diagnostic::error(
+                        "E0404",
+                        format!("`{}` is a second root of the chain", r.name),
+                        r.dynamics_span,
+                    )
+                    .label(format!("`dynamics = {}` makes a root", r.dynamics_word()))
+                    .with(
+                        first.dynamics_span,
+                        format!("`{}` is already the root", first.name),
+                    )
+                    .hint("the chain has one root: the free-floating balloon (`forward`) or the fixed ground (`fixed`); the other bodies are `inverse`, the default"),
+                );
+            }
+        }
+        if self.incomplete {
+            return;
+        }
+        let Some(first_body) = stmts.iter().find_map(|s| match &s.kind {
+            StmtKind::Block {
+                kind: BlockKind::Body | BlockKind::Bifilar,
+                name,
+                ..
+            } => Some(name.span),
+            _ => None,
+        }) else {
+            return;
+        };
+        if self.m.gravity_span.is_none() {
+            self.err(
+                Diagnostic::error("E0403", "the model has bodies but no `gravity`", first_body)
+                    .label("bodies need a gravity for their weight")
+                    .hint("add `gravity = 9.81 m/s^2`"),
+            );
+        }
+        if roots.is_empty() && !self.dynamics_error {
+            let no_root = "no body has `dynamics = forward` or `dynamics = fixed`";
+            let d = match self.model_span {
+                Some(model) => Diagnostic::error("E0404", "the chain has no root body", model)
+                    .label(no_root)
+                    .with(first_body, "the first body of the chain"),
+                None => Diagnostic::error("E0404", "the chain has no root body", first_body)
+                    .label(no_root),
+            };
+            self.err(
+                d.hint("mark the balloon `dynamics = forward` or the ground `dynamics = fixed`"),
+            );
+        }
     }
 
     fn placeholder(&mut self, dim: Dim) -> Value {
@@ -281,18 +402,38 @@ impl Checker<'_> {
     fn body(&mut self, name: &Ident, items: &[Item], fields: &HashMap<&str, (&Ident, &A)>) {
         let dynamics = match fields.get("dynamics") {
             None => Dynamics::Inverse,
-            Some((_, e)) => match &e.kind {
-                ExprKind::Path(p) if p.text() == "forward" => Dynamics::Forward,
-                ExprKind::Path(p) if p.text() == "inverse" => Dynamics::Inverse,
-                _ => {
-                    self.err(
-                        Diagnostic::error("E0105", "`dynamics` is `forward` or `inverse`", e.span)
+            Some((_, e)) => {
+                let d = match &e.kind {
+                    ExprKind::Path(p) if p.text() == "forward" => Some(Dynamics::Forward),
+                    ExprKind::Path(p) if p.text() == "inverse" => Some(Dynamics::Inverse),
+                    ExprKind::Path(p) if p.text() == "fixed" => Some(Dynamics::Fixed),
+                    _ => None,
+                };
+                match d {
+                    Some(d @ (Dynamics::Forward | Dynamics::Fixed)) => {
+                        self.roots.push(Root {
+                            name: name.name.clone(),
+                            dynamics: d,
+                            dynamics_span: e.span,
+                        });
+                        d
+                    }
+                    Some(d) => d,
+                    None => {
+                        self.dynamics_error = true;
+                        self.err(
+                            Diagnostic::error(
+                                "E0105",
+                                "`dynamics` is `forward`, `inverse` or `fixed`",
+                                e.span,
+                            )
                             .label("unknown dynamics")
-                            .hint("`forward` for the free-floating root (the balloon), `inverse` for the others"),
-                    );
-                    Dynamics::Inverse
+                            .hint("`forward` for a free-floating root (the balloon), `fixed` for a root held in R0 (the ground), `inverse` for the others"),
+                        );
+                        Dynamics::Inverse
+                    }
                 }
-            },
+            }
         };
         let mass = self
             .field(fields, BODY, "mass")

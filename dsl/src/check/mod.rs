@@ -54,6 +54,7 @@ pub fn check_source(root: &Path, text: String, loader: &dyn Loader) -> CheckOutp
     let statements = load::load_all(root, text, loader, &mut sources, &mut diagnostics);
     let syntax_errors = diagnostics.iter().any(|d: &Diagnostic| d.is_error());
     let mut checker = Checker::new(&statements);
+    checker.incomplete = syntax_errors;
     checker.run();
     diagnostics.extend(checker.diags);
     diagnostics.sort_by_key(|d| (d.span.file, d.span.start, d.code));
@@ -127,7 +128,10 @@ impl Kind {
 fn kind_of(s: &StmtKind) -> Option<Kind> {
     use crate::ast::BlockKind;
     Some(match s {
-        StmtKind::Model { .. } | StmtKind::Import { .. } | StmtKind::Connect { .. } => return None,
+        StmtKind::Model { .. }
+        | StmtKind::Import { .. }
+        | StmtKind::Gravity { .. }
+        | StmtKind::Connect { .. } => return None,
         StmtKind::Const { .. } => Kind::Const,
         StmtKind::Let { .. } => Kind::Let,
         StmtKind::Param { .. } => Kind::Param,
@@ -188,6 +192,15 @@ pub(crate) struct Checker<'a> {
     pub signal_reads: HashMap<ir::Port, Span>,
     /// The declaration chain being resolved, for cycle messages.
     pub stack: Vec<usize>,
+    /// A file failed to parse or load: statements may be missing, so the checks that a model
+    /// has something (`gravity`, a root body) are skipped.
+    pub incomplete: bool,
+    /// Where the model is named (`model NAME`).
+    pub model_span: Option<Span>,
+    /// The bodies with `forward` or `fixed` dynamics, in declaration order.
+    pub roots: Vec<mechanics::Root>,
+    /// A body has an unknown `dynamics` (already reported; it might have been meant as the root).
+    pub dynamics_error: bool,
 }
 
 impl<'a> Checker<'a> {
@@ -203,6 +216,10 @@ impl<'a> Checker<'a> {
             signal_state: HashMap::new(),
             signal_reads: HashMap::new(),
             stack: Vec::new(),
+            incomplete: false,
+            model_span: None,
+            roots: Vec::new(),
+            dynamics_error: false,
         }
     }
 
@@ -230,11 +247,13 @@ impl<'a> Checker<'a> {
                 _ => {}
             }
         }
+        self.check_gravity();
         for i in 0..self.stmts.len() {
             if let StmtKind::Block { .. } = &self.stmts[i].kind {
                 self.check_block(i);
             }
         }
+        self.check_gravity_present_and_root();
         for i in 0..self.stmts.len() {
             if let StmtKind::Load { .. } | StmtKind::Output { .. } = &self.stmts[i].kind {
                 self.check_load_output(i);
@@ -279,6 +298,7 @@ impl<'a> Checker<'a> {
                     );
                 } else {
                     model = Some(name.span);
+                    self.model_span = Some(name.span);
                     self.m.name = Some(name.name.clone());
                     self.m.title = title.as_ref().map(|t| t.value.clone());
                 }

@@ -218,7 +218,10 @@ impl StateSpace {
         let b = Mat::<c64>::from_fn(n, m, |i, j| c64::new(self.b[(i, j)], 0.0));
         let lu = si_a.partial_piv_lu();
         let x = lu.solve(&b);
-        if x.col_iter().flat_map(|c| c.iter().copied()).any(|z| !(z.re.is_finite() && z.im.is_finite())) {
+        if x.col_iter()
+            .flat_map(|c| c.iter().copied())
+            .any(|z| !(z.re.is_finite() && z.im.is_finite()))
+        {
             return Err(LtiError::Singular {
                 context: "resolvent (sI - A)".into(),
                 detail: format!("s = {s} is (numerically) an eigenvalue of A"),
@@ -283,8 +286,8 @@ mod tests {
     #[test]
     fn eval_first_order() {
         // G(s) = 2 / (s + 3): A = -3, B = 1, C = 2, D = 0.
-        let g = StateSpace::from_rows(&[vec![-3.0]], &[vec![1.0]], &[vec![2.0]], &[vec![0.0]])
-            .unwrap();
+        let g =
+            StateSpace::from_rows(&[vec![-3.0]], &[vec![1.0]], &[vec![2.0]], &[vec![0.0]]).unwrap();
         let s = c64::new(0.0, 4.0);
         let v = g.eval(s).unwrap()[(0, 0)];
         let expect = c64::new(2.0, 0.0) / (s + c64::new(3.0, 0.0));
