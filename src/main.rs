@@ -9,7 +9,11 @@ use clap::{Parser, Subcommand};
 
 mod check;
 mod fmt;
+mod lft;
+mod model;
+mod modes;
 mod norm;
+mod numfmt;
 
 /// Model a stratospheric balloon flight chain and design a robust line-of-sight controller.
 #[derive(Parser)]
@@ -27,6 +31,10 @@ enum Command {
     Check(check::CheckArgs),
     /// Format `.chain` files in the canonical layout (`--check`: only report).
     Fmt(fmt::FmtArgs),
+    /// Open-loop modes of a model's flight chain: frequency, damping ratio, kind.
+    Modes(modes::ModesArgs),
+    /// The uncertain model as an LFT: Δ blocks with their repetitions.
+    Lft(lft::LftArgs),
 }
 
 fn main() -> ExitCode {
@@ -35,6 +43,8 @@ fn main() -> ExitCode {
         Command::Norm(args) => norm::run(&args),
         Command::Check(args) => check::run(&args),
         Command::Fmt(args) => fmt::run(&args),
+        Command::Modes(args) => modes::run(&args),
+        Command::Lft(args) => lft::run(&args),
     };
     match result {
         Ok(code) => code,

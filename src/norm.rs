@@ -18,6 +18,8 @@ use skychain_runtime::analysis::spectral_abscissa;
 use skychain_runtime::io::system_from_json;
 use skychain_runtime::norms::{NormStatus, h2_norm, hinf_norm};
 
+use crate::numfmt::sig;
+
 #[derive(Args)]
 pub struct NormArgs {
     /// A JSON file with keys `A`, `B`, `C`, `D` (arrays of rows).
@@ -87,22 +89,6 @@ pub fn run(args: &NormArgs) -> Result<ExitCode, String> {
         print_human(&path.to_string(), &report);
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// `x` with `digits` significant digits: plain notation for moderate magnitudes, else
-/// scientific (the `%g` of C).
-fn sig(x: f64, digits: usize) -> String {
-    let exp = if x == 0.0 {
-        0
-    } else {
-        x.abs().log10().floor() as i32
-    };
-    if (-4..15).contains(&exp) {
-        let decimals = (digits as i32 - 1 - exp).max(0) as usize;
-        format!("{x:.decimals$}")
-    } else {
-        format!("{x:.prec$e}", prec = digits - 1)
-    }
 }
 
 fn plural(n: usize, word: &str) -> String {

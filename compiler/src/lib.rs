@@ -16,5 +16,6 @@
 
 pub mod lfr;
 pub mod lft_model;
+pub mod lower;
 pub mod mechanics;
 pub mod symbolic;

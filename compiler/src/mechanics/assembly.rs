@@ -6,7 +6,7 @@
 use faer::Mat;
 use thiserror::Error;
 
-use super::chain::{Axis, Chain, ElementKind, Load, Measure, PointRef};
+use super::chain::{Axis, Chain, ElementKind, Load, Measure, Measured, PointRef};
 use super::{Scalar, Vec3, cross, dot, sub3, vec3};
 use skychain_runtime::{LtiError, StateSpace};
 
@@ -39,6 +39,10 @@ pub enum AssemblyError {
     #[error("bi-filar `{element}` has zero length")]
     ZeroLength { element: String },
     #[error(
+        "bi-filar `{element}` carries a negative or zero weight ({weight} N at the nominal point): its wires would be slack"
+    )]
+    SlackBifilar { element: String, weight: f64 },
+    #[error(
         "the chain is not in equilibrium: {what} (residual {residual:e}); buoyancy must equal the total weight and every centre of mass hang below its pivot"
     )]
     NotInEquilibrium { what: String, residual: f64 },
@@ -51,11 +55,16 @@ pub trait Magnitude {
     /// A representative size of the value (|x| for numbers, the largest coefficient for
     /// rational functions).
     fn magnitude(&self) -> f64;
+    /// The value at the nominal point (δ = 0).
+    fn at_nominal(&self) -> f64;
 }
 
 impl Magnitude for f64 {
     fn magnitude(&self) -> f64 {
         self.abs()
+    }
+    fn at_nominal(&self) -> f64 {
+        *self
     }
 }
 
@@ -64,6 +73,9 @@ impl Magnitude for crate::symbolic::Rational {
         let d = self.den().constant_term().abs();
         let d = if d > 0.0 { d } else { self.den().max_coeff() };
         self.num().max_coeff() / d
+    }
+    fn at_nominal(&self) -> f64 {
+        self.num().constant_term() / self.den().constant_term()
     }
 }
 
@@ -467,6 +479,12 @@ pub fn assemble<S: Scalar + Magnitude>(
         {
             // W = weight carried: everything below plus half the element's own weight.
             let w = below[e].minus(&el.mass.times(g).scaled(0.5));
+            if w.at_nominal() <= 0.0 {
+                return Err(AssemblyError::SlackBifilar {
+                    element: el.name.clone(),
+                    weight: w.at_nominal(),
+                });
+            }
             let inv_h = invert_length(length, &el.name)?;
             let k = w.times(top_radius).times(bottom_radius).times(&inv_h);
             stiffness[c][c] = stiffness[c][c].plus(&k);
@@ -532,12 +550,30 @@ pub fn assemble<S: Scalar + Magnitude>(
     let mut output_rate = Vec::new();
     let mut outputs = Vec::new();
     for out in &chain.outputs {
-        let f = body
-            .get(out.element)
-            .and_then(Option::as_ref)
-            .ok_or(AssemblyError::BadLoad { index: out.element })?;
         for a in &out.axes {
-            let row: Vec<S> = f.rot.iter().map(|c| c[a.index()].clone()).collect();
+            let row: Vec<S> = match out.of {
+                Measured::Element(e) => {
+                    let f = body
+                        .get(e)
+                        .and_then(Option::as_ref)
+                        .ok_or(AssemblyError::BadLoad { index: e })?;
+                    f.rot.iter().map(|c| c[a.index()].clone()).collect()
+                }
+                Measured::Joint(j) => {
+                    let joint = chain
+                        .joints
+                        .get(j)
+                        .ok_or(AssemblyError::BadLoad { index: j })?;
+                    let k = joint
+                        .axes
+                        .iter()
+                        .position(|x| x == a)
+                        .ok_or(AssemblyError::BadLoad { index: j })?;
+                    let mut row = vec![S::constant(0.0); n];
+                    row[joint_coord[j][k]] = S::constant(1.0);
+                    row
+                }
+            };
             let zero = vec![S::constant(0.0); n];
             match out.measure {
                 Measure::Angle => {

@@ -111,12 +111,22 @@ pub enum Measure {
     Rate,
 }
 
-/// An output of the mechanics: the angle or rate of an element about the listed axes.
+/// What an output measures the rotation of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Measured {
+    /// The absolute rotation of an element.
+    Element(usize),
+    /// The relative rotation of a joint (child relative to parent) about its axes.
+    Joint(usize),
+}
+
+/// An output of the mechanics: the angle or rate of an element (absolute) or of a joint
+/// (relative) about the listed axes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Output {
     pub name: String,
     pub measure: Measure,
-    pub element: usize,
+    pub of: Measured,
     pub axes: Vec<Axis>,
 }
 

@@ -7,7 +7,7 @@ use serde_json::Value;
 use skychain_compiler::mechanics::Scalar;
 use skychain_compiler::mechanics::assembly::assemble;
 use skychain_compiler::mechanics::chain::{
-    Axis, Buoyancy, Chain, Element, ElementKind, Joint, Load, Measure, Output, PointRef,
+    Axis, Buoyancy, Chain, Element, ElementKind, Joint, Load, Measure, Measured, Output, PointRef,
 };
 use skychain_runtime::StateSpace;
 use skychain_runtime::uncertain::UncertainParameter;
@@ -291,19 +291,19 @@ pub fn fireball<S: Scalar>(data: &Value, p: &dyn Fn(&str) -> S) -> Chain<S> {
             Output {
                 name: "theta_p".into(),
                 measure: Measure::Angle,
-                element: 10,
+                of: Measured::Element(10),
                 axes: vec![Axis::X, Axis::Y, Axis::Z],
             },
             Output {
                 name: "rate_p".into(),
                 measure: Measure::Rate,
-                element: 10,
+                of: Measured::Element(10),
                 axes: vec![Axis::X, Axis::Y, Axis::Z],
             },
             Output {
                 name: "theta_t".into(),
                 measure: Measure::Angle,
-                element: 9,
+                of: Measured::Element(9),
                 axes: vec![Axis::Z],
             },
         ],

@@ -1,0 +1,99 @@
+//! End-to-end tests of `skychain modes` and `skychain lft` on the models: the published
+//! FIREBall pendulum modes, and the LFT's repetition counts pinned by a snapshot
+//! (`tests/snapshots/fireball.lft.txt`; `UPDATE_EXPECT=1` rewrites it after a reviewed change).
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn skychain(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_skychain"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the skychain binary runs")
+}
+
+#[test]
+fn fireball_modes_hit_the_published_frequencies() {
+    let out = skychain(&["modes", "models/fireball.chain", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let modes = v["modes"].as_array().unwrap();
+    let about_y: Vec<f64> = modes
+        .iter()
+        .filter(|m| m["kind"] == "pendulum about y" && m["im"].as_f64().unwrap() > 0.0)
+        .map(|m| m["omega"].as_f64().unwrap())
+        .collect();
+    for (w, target) in about_y.iter().zip([0.27, 0.76, 2.5, 3.5]) {
+        assert!(
+            (w / target - 1.0).abs() < 0.01,
+            "{w} vs {target}: {about_y:?}"
+        );
+    }
+    assert!(modes.iter().any(|m| m["kind"] == "torsion"));
+    // Ballast 0 lowers the third mode (2.38 rad/s in the parameter file).
+    let out = skychain(&[
+        "modes",
+        "models/fireball.chain",
+        "--set",
+        "ballast_mass=0",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let third = v["modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|m| m["kind"] == "pendulum about y" && m["im"].as_f64().unwrap() > 0.0)
+        .nth(2)
+        .unwrap()["omega"]
+        .as_f64()
+        .unwrap();
+    assert!((third / 2.3808 - 1.0).abs() < 1e-3, "{third}");
+}
+
+#[test]
+fn bad_set_and_bad_model_fail_cleanly() {
+    let out = skychain(&["modes", "models/fireball.chain", "--set", "no_such_thing=1"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no parameter named `no_such_thing`"));
+    let out = skychain(&[
+        "modes",
+        "models/fireball.chain",
+        "--set",
+        "ballast_mass=heavy",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is not a number"));
+}
+
+#[test]
+fn fireball_lft_snapshot() {
+    let out = skychain(&["lft", "models/fireball.chain"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/snapshots/fireball.lft.txt");
+    if std::env::var_os("UPDATE_EXPECT").is_some() {
+        std::fs::write(&golden, &text).unwrap();
+    }
+    let expect =
+        std::fs::read_to_string(&golden).expect("snapshot exists (UPDATE_EXPECT=1 writes it)");
+    assert_eq!(
+        text, expect,
+        "the LFT summary changed: review, then UPDATE_EXPECT=1"
+    );
+    let out = skychain(&["lft", "models/fireball.chain", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(
+        v["total"].as_u64().unwrap() * 10 < v["naive_total"].as_u64().unwrap(),
+        "{v}"
+    );
+}
