@@ -22,7 +22,6 @@ fn fireball_module() -> skychain_dsl::ir::Module {
 
 #[test]
 fn fireball_chain_has_the_reference_modes() {
-    use faer::linalg::solvers::Solve;
     let module = fireball_module();
     let mech = Mechanics::new(&module).unwrap();
     let data = common::reference();
@@ -34,22 +33,7 @@ fn fireball_chain_has_the_reference_modes() {
         let model = mech
             .numeric_with(&[("ballast_mass".into(), ballast)])
             .unwrap();
-        let idx: Vec<usize> = (0..model.coordinates.len())
-            .filter(|&i| {
-                model.coordinates[i].ends_with(".tx") || model.coordinates[i].ends_with(".ry")
-            })
-            .collect();
-        let m = faer::Mat::from_fn(idx.len(), idx.len(), |i, j| model.mass[idx[i]][idx[j]]);
-        let k = faer::Mat::from_fn(idx.len(), idx.len(), |i, j| model.stiffness[idx[i]][idx[j]]);
-        let mut w: Vec<f64> = m
-            .partial_piv_lu()
-            .solve(&k)
-            .eigenvalues()
-            .unwrap()
-            .iter()
-            .map(|l| l.re.max(0.0).sqrt())
-            .collect();
-        w.sort_by(f64::total_cmp);
+        let w = common::frequencies(&model, &[".tx", ".ry"]);
         let theirs = data["results"][case]["pendulum_xz"]["frequencies_rad_s"]
             .as_array()
             .unwrap();
@@ -185,7 +169,6 @@ fn an_off_axis_centre_of_mass_is_not_an_equilibrium() {
 
 /// Undamped natural frequencies (ascending) of a lowered example at its nominal point.
 fn example_frequencies(name: &str) -> Vec<f64> {
-    use faer::linalg::solvers::Solve;
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../models/examples")
         .join(name);
@@ -193,19 +176,7 @@ fn example_frequencies(name: &str) -> Vec<f64> {
     let module = out.module.unwrap();
     let mech = Mechanics::new(&module).unwrap();
     let model = mech.numeric(&mech.parameters.nominal()).unwrap();
-    let n = model.coordinates.len();
-    let m = faer::Mat::from_fn(n, n, |i, j| model.mass[i][j]);
-    let k = faer::Mat::from_fn(n, n, |i, j| model.stiffness[i][j]);
-    let mut w: Vec<f64> = m
-        .partial_piv_lu()
-        .solve(&k)
-        .eigenvalues()
-        .unwrap()
-        .iter()
-        .map(|l| l.re.max(0.0).sqrt())
-        .collect();
-    w.sort_by(f64::total_cmp);
-    w
+    common::frequencies(&model, &[])
 }
 
 #[test]

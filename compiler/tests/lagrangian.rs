@@ -17,7 +17,7 @@ use serde_json::Value;
 use skychain_compiler::mechanics::assembly::assemble;
 
 mod common;
-use common::{UNCERTAIN, fireball, reference};
+use common::{UNCERTAIN, fireball, frequencies, reference, undamped};
 
 /// One rigid link of the planar chain: pivot height, next pivot height, and its masses
 /// (mass, CoG height, J_yy about the CoG).
@@ -102,7 +102,6 @@ fn planar_chain(data: &Value, ballast: f64) -> (Vec<Link>, f64, f64, f64) {
 
 /// Natural frequencies of the planar Lagrangian model (ascending, zero mode included).
 fn lagrangian_frequencies(data: &Value, ballast: f64) -> Vec<f64> {
-    use faer::linalg::solvers::Solve;
     let (links, total, z_cb, g) = planar_chain(data, ballast);
     let n = links.len() + 1; // x_b, φ_0 … φ_{N−1}
     let mut m = Mat::<f64>::zeros(n, n);
@@ -142,19 +141,10 @@ fn lagrangian_frequencies(data: &Value, ballast: f64) -> Vec<f64> {
         * total;
     add_mass(&mut m, added, &coeffs(0, z_cb));
     k[(1, 1)] -= g * total * (links[0].z_top - z_cb);
-    let a = m.partial_piv_lu().solve(&k);
-    let mut w: Vec<f64> = a
-        .eigenvalues()
-        .unwrap()
-        .iter()
-        .map(|l| l.re.max(0.0).sqrt())
-        .collect();
-    w.sort_by(f64::total_cmp);
-    w
+    undamped(&m, &k)
 }
 
 fn compiled_frequencies(data: &Value, ballast: f64) -> Vec<f64> {
-    use faer::linalg::solvers::Solve;
     let get = |k: &str| {
         if k == "ballast_mass" {
             ballast
@@ -164,20 +154,7 @@ fn compiled_frequencies(data: &Value, ballast: f64) -> Vec<f64> {
     };
     assert!(UNCERTAIN.contains(&"ballast_mass"));
     let model = assemble(&fireball::<f64>(data, &get)).unwrap();
-    let idx: Vec<usize> = (0..model.coordinates.len())
-        .filter(|&i| model.coordinates[i].ends_with(".tx") || model.coordinates[i].ends_with(".ry"))
-        .collect();
-    let mm = Mat::from_fn(idx.len(), idx.len(), |i, j| model.mass[idx[i]][idx[j]]);
-    let kk = Mat::from_fn(idx.len(), idx.len(), |i, j| model.stiffness[idx[i]][idx[j]]);
-    let a = mm.partial_piv_lu().solve(&kk);
-    let mut w: Vec<f64> = a
-        .eigenvalues()
-        .unwrap()
-        .iter()
-        .map(|l| l.re.max(0.0).sqrt())
-        .collect();
-    w.sort_by(f64::total_cmp);
-    w
+    frequencies(&model, &[".tx", ".ry"])
 }
 
 #[test]

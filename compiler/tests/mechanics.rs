@@ -2,13 +2,15 @@
 //! bi-filar torsion) and against the FIREBall reference modes of
 //! `tests/data/fireball-parameters.json` (nominal, ballast 0 and 500 kg).
 
-use faer::Mat;
 use serde_json::Value;
-use skychain_compiler::mechanics::assembly::{SecondOrderModel, assemble};
+use skychain_compiler::mechanics::assembly::assemble;
 use skychain_compiler::mechanics::chain::{
     Axis, Buoyancy, Chain, Element, ElementKind, Joint, PointRef,
 };
 use skychain_compiler::mechanics::modes::{ModeKind, modes};
+
+mod common;
+use common::frequencies;
 
 const G: f64 = 9.81;
 
@@ -58,27 +60,6 @@ fn joint(
         damping: vec![damping; axes.len()],
         stiffness: vec![0.0; axes.len()],
     }
-}
-
-/// Undamped natural frequencies (rad/s, ascending) of the coordinates whose names end in
-/// one of `suffixes`: sqrt of the eigenvalues of M⁻¹K on that sub-block.
-fn frequencies(model: &SecondOrderModel<f64>, suffixes: &[&str]) -> Vec<f64> {
-    use faer::linalg::solvers::Solve;
-    let idx: Vec<usize> = (0..model.coordinates.len())
-        .filter(|&i| suffixes.iter().any(|s| model.coordinates[i].ends_with(s)))
-        .collect();
-    let k = idx.len();
-    let m = Mat::from_fn(k, k, |i, j| model.mass[idx[i]][idx[j]]);
-    let kk = Mat::from_fn(k, k, |i, j| model.stiffness[idx[i]][idx[j]]);
-    let a = m.partial_piv_lu().solve(&kk);
-    let mut w: Vec<f64> = a
-        .eigenvalues()
-        .unwrap()
-        .iter()
-        .map(|l| l.re.max(0.0).sqrt())
-        .collect();
-    w.sort_by(f64::total_cmp);
-    w
 }
 
 fn fixed_chain(elements: Vec<Element<f64>>, joints: Vec<Joint<f64>>) -> Chain<f64> {

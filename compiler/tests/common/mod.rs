@@ -3,9 +3,10 @@
 
 #![allow(dead_code)]
 
+use faer::Mat;
 use serde_json::Value;
 use skychain_compiler::mechanics::Scalar;
-use skychain_compiler::mechanics::assembly::assemble;
+use skychain_compiler::mechanics::assembly::{SecondOrderModel, assemble};
 use skychain_compiler::mechanics::chain::{
     Axis, Buoyancy, Chain, Element, ElementKind, Joint, Load, Measure, Measured, Output, PointRef,
 };
@@ -355,4 +356,32 @@ pub fn numeric_plant(data: &Value, values: &[f64]) -> StateSpace {
         .unwrap()
         .to_state_space()
         .unwrap()
+}
+
+/// Undamped natural frequencies (rad/s, ascending): square roots of the eigenvalues of M⁻¹K.
+pub fn undamped(m: &Mat<f64>, k: &Mat<f64>) -> Vec<f64> {
+    use faer::linalg::solvers::Solve;
+    let a = m.partial_piv_lu().solve(k);
+    let mut w: Vec<f64> = a
+        .eigenvalues()
+        .unwrap()
+        .iter()
+        .map(|l| l.re.max(0.0).sqrt())
+        .collect();
+    w.sort_by(f64::total_cmp);
+    w
+}
+
+/// Undamped natural frequencies of the coordinates whose names end in one of `suffixes`
+/// (all coordinates when `suffixes` is empty).
+pub fn frequencies(model: &SecondOrderModel<f64>, suffixes: &[&str]) -> Vec<f64> {
+    let idx: Vec<usize> = (0..model.coordinates.len())
+        .filter(|&i| {
+            suffixes.is_empty() || suffixes.iter().any(|s| model.coordinates[i].ends_with(s))
+        })
+        .collect();
+    let n = idx.len();
+    let m = Mat::from_fn(n, n, |i, j| model.mass[idx[i]][idx[j]]);
+    let k = Mat::from_fn(n, n, |i, j| model.stiffness[idx[i]][idx[j]]);
+    undamped(&m, &k)
 }
