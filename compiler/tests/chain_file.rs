@@ -129,17 +129,18 @@ fn a_body_hung_from_nothing_is_a_diagnostic() {
 
 #[test]
 fn a_loop_of_joints_is_a_diagnostic() {
-    let joints = "joint J1 {\n    from = a.foot\n    to = b.top\n    axes = [y]\n}\njoint J2 {\n    from = b.foot\n    to = a.top\n    axes = [y]\n}\n";
-    let err = lowering_errors(&format!(
-        "{HEAD}{}{}{joints}",
-        bar("a", 0.0),
-        bar("b", -1.0)
-    ));
+    // b hangs from a, and a hangs from a point of b that sits where a's top is: a closed
+    // loop whose joint points all meet.
+    let joints = "joint J1 {\n    from = a.foot\n    to = b.top\n    axes = [y]\n}\njoint J2 {\n    from = b.back\n    to = a.top\n    axes = [y]\n}\n";
+    let b = bar("b", -1.0).replace(
+        "    point foot",
+        "    point back = [0, 0, 0] m\n    point foot",
+    );
+    let err = lowering_errors(&format!("{HEAD}{}{b}{joints}", bar("a", 0.0)));
     assert!(
-        err.contains("loop") || err.contains("hangs from nothing"),
+        err.contains("E0907") && err.contains("joints form a loop"),
         "{err}"
     );
-    assert!(err.contains("error[E09"), "{err}");
 }
 
 #[test]
@@ -209,4 +210,16 @@ fn double_pendulum_example_matches_its_closed_form() {
     for (a, b) in w.iter().zip(expect) {
         assert!((a / b - 1.0).abs() < 1e-12, "{w:?} vs {expect:?}");
     }
+}
+
+#[test]
+fn joint_points_that_do_not_meet_are_a_diagnostic() {
+    let text = format!(
+        "{HEAD}body a {{\n    mass = 2 kg\n    inertia = diag(1, 1, 1) kg*m^2\n    cog = [0, 0, -0.8] m\n    point top = [0, 0, -0.3] m\n}}\njoint J {{\n    from = ground.hook\n    to = a.top\n    axes = [y]\n}}\n"
+    );
+    let err = lowering_errors(&text);
+    assert!(
+        err.contains("E0908") && err.contains("joint `J` joins two points 0.3 m apart"),
+        "{err}"
+    );
 }

@@ -9,6 +9,7 @@ use skychain_dsl::ir::{self, Attach, Dynamics, LoadKind, Module, OutputKind, Val
 
 use super::eval::{Context, eval, eval_error};
 use crate::mechanics::Scalar;
+use crate::mechanics::assembly::Magnitude;
 use crate::mechanics::chain::{
     self, Buoyancy, Chain, Element, ElementKind, Joint, Load, Measure, Measured, Output, PointRef,
 };
@@ -118,7 +119,7 @@ pub(super) struct Layout {
 }
 
 /// Builds the chain in scalar field `S`.
-pub(super) fn build<S: Scalar>(
+pub(super) fn build<S: Scalar + Magnitude>(
     module: &Module,
     ctx: &dyn Context<S>,
 ) -> Result<(Chain<S>, Layout), Vec<Diagnostic>> {
@@ -362,6 +363,31 @@ pub(super) fn build<S: Scalar>(
                 .label("no joint has this bi-filar's top port as its child")
                 .hint(format!("add a joint with `to = {}.top`", f.name)),
             );
+        }
+    }
+    // A joint joins one point: the child's point must sit where the parent's is.
+    for (j, at, child, _) in &joints {
+        let position = |p: &PointRef| match p.point {
+            Some(i) => elements[p.element].points.get(i).map(|x| x.1.clone()),
+            None => Some(elements[p.element].cog.clone()),
+        };
+        if let (Some(a), Some(c)) = (position(at), position(child)) {
+            let gap = (0..3)
+                .map(|k| a[k].minus(&c[k]).at_nominal().powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let scale = (0..3).map(|k| a[k].at_nominal().abs()).fold(1.0, f64::max);
+            if gap > 1e-9 * scale {
+                b.errors.push(
+                    Diagnostic::error(
+                        "E0908",
+                        format!("joint `{}` joins two points {gap} m apart at equilibrium", j.name),
+                        j.span,
+                    )
+                    .label("this joint")
+                    .hint("the `from` point of the parent and the `to` point of the child must coincide"),
+                );
+            }
         }
     }
     let loads = module
