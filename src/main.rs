@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod check;
+mod emit;
 mod fmt;
 mod lft;
 mod model;
@@ -35,6 +36,8 @@ enum Command {
     Modes(modes::ModesArgs),
     /// The uncertain model as an LFT: Δ blocks with their repetitions.
     Lft(lft::LftArgs),
+    /// The generated Rust module of a model (what `cargo build` compiles), on stdout.
+    Emit(emit::EmitArgs),
 }
 
 fn main() -> ExitCode {
@@ -45,6 +48,7 @@ fn main() -> ExitCode {
         Command::Fmt(args) => fmt::run(&args),
         Command::Modes(args) => modes::run(&args),
         Command::Lft(args) => lft::run(&args),
+        Command::Emit(args) => emit::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -2,7 +2,7 @@
 //!
 //! From a checked `.chain` model to an uncertain linear model: the symbolic parameter
 //! algebra, the linearised multibody assembly, the realisation of the result as a
-//! minimal-occurrence LFT, and (later) the Rust code generation.
+//! minimal-occurrence LFT, and the Rust code generation.
 //!
 //! Stages so far:
 //! - [`lfr`]: linear fractional representations of matrix-valued rational functions of
@@ -13,7 +13,10 @@
 //! - [`mechanics`]: the flight chain (rigid bodies, bi-filar suspensions, revolute joints)
 //!   linearised about its equilibrium into `M q̈ + C q̇ + K q = B u`, generic over plain
 //!   numbers (the direct numeric model) and exact rational functions of δ.
+//! - [`codegen`]: a checked model as a Rust module (typed parameters, the constant LFT, a
+//!   straight-line plant), and the build-script API that compiles `models/*.chain`.
 
+pub mod codegen;
 pub mod lfr;
 pub mod lft_model;
 pub mod lower;

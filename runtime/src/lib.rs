@@ -13,6 +13,7 @@
 //! - Every function that can fail on user data returns [`LtiError`]; never NaN.
 
 pub mod analysis;
+pub mod compiled;
 pub mod error;
 pub mod freqresp;
 pub mod interconnect;

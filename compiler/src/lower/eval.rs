@@ -27,7 +27,11 @@ pub(super) trait Context<S> {
     fn transcendental(&self, module: &Module, id: ExprId) -> Result<S, EvalError>;
 }
 
-pub(super) fn eval<S: Scalar>(module: &Module, id: ExprId, ctx: &dyn Context<S>) -> Result<S, EvalError> {
+pub(super) fn eval<S: Scalar>(
+    module: &Module,
+    id: ExprId,
+    ctx: &dyn Context<S>,
+) -> Result<S, EvalError> {
     let e = |x: ExprId| eval(module, x, ctx);
     Ok(match module.exprs.get(id) {
         Expr::Literal(b) => S::constant(f64::from_bits(*b)),

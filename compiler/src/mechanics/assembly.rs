@@ -8,6 +8,7 @@ use thiserror::Error;
 
 use super::chain::{Axis, Chain, ElementKind, Load, Measure, Measured, PointRef};
 use super::{Scalar, Vec3, cross, dot, sub3, vec3};
+use skychain_runtime::compiled::SecondOrderMatrices;
 use skychain_runtime::{LtiError, StateSpace};
 
 /// Why a chain cannot be assembled. Each variant names the element or joint.
@@ -634,63 +635,31 @@ fn subtree_weights<S: Scalar>(chain: &Chain<S>, parent: &[Option<usize>]) -> Vec
     total
 }
 
+fn str_refs(v: &[String]) -> Vec<&str> {
+    v.iter().map(String::as_str).collect()
+}
+
 impl SecondOrderModel<f64> {
     /// The first-order state-space model with states `[q; q̇]`:
-    /// `ẋ = [[0, I], [−M⁻¹K, −M⁻¹C]] x + [0; M⁻¹B] u`, `y = [Cq, Cv] x`.
+    /// `ẋ = [[0, I], [−M⁻¹K, −M⁻¹C]] x + [0; M⁻¹B] u`, `y = [Cq, Cv] x` (the runtime's
+    /// [`SecondOrderMatrices`], which generated models use too).
     pub fn to_state_space(&self) -> Result<StateSpace, LtiError> {
-        use faer::linalg::solvers::Solve;
         let n = self.coordinates.len();
-        let m = self.inputs.len();
-        let p = self.outputs.len();
-        let mm = Mat::from_fn(n, n, |i, j| self.mass[i][j]);
-        let rhs = Mat::from_fn(n, 2 * n + m, |i, j| {
-            if j < n {
-                -self.stiffness[i][j]
-            } else if j < 2 * n {
-                -self.damping[i][j - n]
-            } else {
-                self.input[i][j - 2 * n]
-            }
-        });
-        let sol = mm.partial_piv_lu().solve(&rhs);
-        if sol
-            .col_iter()
-            .flat_map(|c| c.iter().copied())
-            .any(|x| !x.is_finite())
-        {
-            return Err(LtiError::Singular {
-                context: "mass matrix".into(),
-                detail: "M is singular: an element without mass or inertia on a free coordinate"
-                    .into(),
-            });
-        }
-        let a = Mat::from_fn(2 * n, 2 * n, |i, j| {
-            if i < n {
-                f64::from(u8::from(j == i + n))
-            } else {
-                sol[(i - n, j)]
-            }
-        });
-        let b = Mat::from_fn(
-            2 * n,
-            m,
-            |i, j| if i < n { 0.0 } else { sol[(i - n, 2 * n + j)] },
-        );
-        let c = Mat::from_fn(p, 2 * n, |i, j| {
-            if j < n {
-                self.output_position[i][j]
-            } else {
-                self.output_rate[i][j - n]
-            }
-        });
-        let states = self
-            .coordinates
-            .iter()
-            .cloned()
-            .chain(self.coordinates.iter().map(|q| format!("d({q})")));
-        StateSpace::new(a, b, c, Mat::zeros(p, m))?
-            .with_inputs(self.inputs.iter().cloned())?
-            .with_outputs(self.outputs.iter().cloned())?
-            .with_states(states)
+        let (m, p) = (self.inputs.len(), self.outputs.len());
+        let dense =
+            |rows: &Vec<Vec<f64>>, r: usize, c: usize| Mat::from_fn(r, c, |i, j| rows[i][j]);
+        let matrices = SecondOrderMatrices {
+            mass: dense(&self.mass, n, n),
+            damping: dense(&self.damping, n, n),
+            stiffness: dense(&self.stiffness, n, n),
+            input: dense(&self.input, n, m),
+            output_position: dense(&self.output_position, p, n),
+            output_rate: dense(&self.output_rate, p, n),
+        };
+        matrices.to_state_space_named(
+            &str_refs(&self.coordinates),
+            &str_refs(&self.inputs),
+            &str_refs(&self.outputs),
+        )
     }
 }

@@ -1,0 +1,74 @@
+//! Building the FIREBall plant at 1000 random points of the parameter box: through the
+//! generated code (`skychain_models::fireball::plant`, straight-line arithmetic + one LU)
+//! versus the interpreted path (`Mechanics::numeric`: lowering the IR's expression trees and
+//! assembling the chain at each point, then the same LU). Also the second-order matrices
+//! alone (no state space).
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use skychain_compiler::lower::Mechanics;
+use skychain_dsl::source::FsLoader;
+use skychain_models::fireball;
+
+fn samples() -> Vec<fireball::Parameters> {
+    let mut rng = ChaCha8Rng::seed_from_u64(1000);
+    (0..1000)
+        .map(|_| {
+            let d: [f64; fireball::NPARAMS] = std::array::from_fn(|_| rng.random_range(-1.0..=1.0));
+            fireball::Delta::from_array(d).to_physical()
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/fireball.chain");
+    let out = skychain_dsl::check_file(&path, &FsLoader).expect("readable");
+    let module = out.module.as_ref().expect("checked");
+    let mech = Mechanics::new(module).expect("assembles");
+    let points = samples();
+    let values: Vec<[f64; fireball::NPARAMS]> = points.iter().map(|p| p.to_array()).collect();
+
+    let mut g = c.benchmark_group("fireball_plant_1000_samples");
+    g.sample_size(10);
+    g.bench_function("generated", |b| {
+        b.iter(|| {
+            for p in &points {
+                black_box(fireball::plant(black_box(p)).expect("plant"));
+            }
+        })
+    });
+    g.bench_function("interpreted", |b| {
+        b.iter(|| {
+            for v in &values {
+                let model = mech.numeric(black_box(v)).expect("model");
+                black_box(model.to_state_space().expect("plant"));
+            }
+        })
+    });
+    g.finish();
+
+    let mut g = c.benchmark_group("fireball_second_order_1000_samples");
+    g.sample_size(10);
+    g.bench_function("generated", |b| {
+        b.iter(|| {
+            for p in &points {
+                black_box(fireball::second_order(black_box(p)));
+            }
+        })
+    });
+    g.bench_function("interpreted", |b| {
+        b.iter(|| {
+            for v in &values {
+                black_box(mech.numeric(black_box(v)).expect("model"));
+            }
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
