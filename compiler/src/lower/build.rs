@@ -426,7 +426,6 @@ pub(super) fn build<S: Scalar + Magnitude>(
             load.unwrap_or_default()
         })
         .collect();
-    // Joint torque loads name their channel per axis already; keep the joint's index mapping.
     let outputs = module
         .outputs
         .iter()
