@@ -5,31 +5,15 @@
 use std::path::Path;
 
 use proptest::prelude::*;
+use skychain_dsl::parser::STATEMENT_KEYWORDS;
 use skychain_dsl::source::MemoryLoader;
 
 const FIREBALL: &str = include_str!("../../models/fireball.chain");
 const POINTING: &str = include_str!("../../models/examples/pointing_loop.chain");
 
-const TOKENS: &[&str] = &[
-    "model",
-    "import",
-    "const",
-    "let",
-    "param",
-    "tunable",
-    "tf",
-    "body",
-    "bifilar",
-    "joint",
-    "gimbal",
-    "input",
-    "load",
-    "output",
-    "signal",
-    "delay",
-    "connect",
-    "requirement",
-    "gravity",
+/// Words and symbols of the language other than the statement keywords (those come from
+/// the parser's own list, so a new keyword is fuzzed without a second edit).
+const OTHER_TOKENS: &[&str] = &[
     "in",
     "as",
     "angle",
@@ -161,6 +145,14 @@ fn strip(debug: &str) -> String {
     out
 }
 
+fn tokens() -> Vec<&'static str> {
+    STATEMENT_KEYWORDS
+        .iter()
+        .chain(OTHER_TOKENS)
+        .copied()
+        .collect()
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 4500, failure_persistence: None, ..ProptestConfig::default() })]
 
@@ -170,7 +162,7 @@ proptest! {
     }
 
     #[test]
-    fn token_soup(tokens in proptest::collection::vec(proptest::sample::select(TOKENS), 0..60)) {
+    fn token_soup(tokens in proptest::collection::vec(proptest::sample::select(tokens()), 0..60)) {
         run(&tokens.join(" "));
     }
 }
@@ -182,7 +174,7 @@ proptest! {
     #[test]
     fn mutated_models(
         which in any::<bool>(),
-        edits in proptest::collection::vec((any::<prop::sample::Index>(), 0usize..8, proptest::sample::select(TOKENS)), 1..4),
+        edits in proptest::collection::vec((any::<prop::sample::Index>(), 0usize..8, proptest::sample::select(tokens())), 1..4),
     ) {
         let mut text = if which { FIREBALL.to_string() } else { POINTING.to_string() };
         for (at, len, token) in edits {
