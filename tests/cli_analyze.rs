@@ -139,8 +139,6 @@ fn sup(g: impl Fn(f64) -> f64) -> f64 {
 }
 
 #[test]
-#[ignore = "known defect, issue 6: remove_hidden_zero_modes distorts this loop (gamma1 1.094 \
-            against 0.747 here; the full closed loop's response agrees with this evaluation)"]
 fn single_axis_gammas_match_an_independent_block_by_block_evaluation() {
     let json = analyze_json(&["tests/models/run/single_axis.chain"]);
     assert_eq!(json["stable_nominal"], true);

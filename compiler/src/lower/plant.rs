@@ -26,6 +26,7 @@ use skychain_dsl::ir::{Module, ParamKind, Port, SigExpr, SigSource};
 use skychain_runtime::StateSpace;
 use skychain_runtime::interconnect::connect;
 use skychain_runtime::plant::{GeneralizedPlant, Requirement, SignalGroup, Tunable, TunableKind};
+use skychain_runtime::scaling::equilibrate;
 use skychain_runtime::uncertain::UncertainSystem;
 
 use super::Mechanics;
@@ -497,6 +498,18 @@ pub fn generalized_plant(module: &Module) -> Result<GeneralizedPlant, Vec<Diagno
             "check the connections around the signals named in the message",
         )
     })?;
+    // The series products of the graph leave states scaled by the gains along their path
+    // (entries of 1e11 next to 1e-6 in FIREBall): a power-of-two diagonal equilibration,
+    // exact and transfer-preserving, keeps later closings and hidden-mode tests accurate.
+    let m = equilibrate(&m)
+        .map_err(|e| {
+            fail(
+                span,
+                format!("the generalized plant cannot be equilibrated: {e}"),
+                "report this",
+            )
+        })?
+        .system;
     let channels: Vec<usize> = deltas.iter().map(|v| v.var).collect();
     let system = UncertainSystem::new(m, parameters.uncertain.clone(), channels).map_err(|e| {
         fail(
