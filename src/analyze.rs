@@ -18,7 +18,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use skychain_compiler::lower::generalized_plant;
 use skychain_runtime::StateSpace;
-use skychain_runtime::analysis::remove_hidden_zero_modes;
+use skychain_runtime::analysis::{remove_hidden_zero_modes, sminreal};
 use skychain_runtime::freqresp::{logspace, sigma};
 use skychain_runtime::norms::{HinfOptions, NormStatus, hinf_norm_with};
 use skychain_runtime::plant::GeneralizedPlant;
@@ -85,7 +85,8 @@ const SAMPLE_TOL: f64 = 1e-6;
 const HIDDEN_TOL: f64 = 1e-15;
 
 /// Stability and γ of each requirement at normalised point `delta`. Each requirement's
-/// transfer is cleared of its hidden poles at s = 0 before its norm; the loop is stable
+/// transfer is reduced to its structurally minimal part (exact) and cleared of its hidden
+/// poles at s = 0 before its norm; the loop is stable
 /// when no pole lies right of `−1e-9 · max|λ|` (exact zero poles hidden from every
 /// requirement are the only ones tolerated on the axis) and every γ is finite.
 pub fn evaluate(
@@ -106,6 +107,7 @@ pub fn evaluate(
         let t = sys
             .select(&r.inputs, &r.outputs)
             .map_err(|e| e.to_string())?;
+        let t = sminreal(&t).map_err(|e| e.to_string())?;
         let (t, h) = remove_hidden_zero_modes(&t, HIDDEN_TOL).map_err(|e| e.to_string())?;
         hidden = hidden.max(h);
         let g = if stable {

@@ -123,6 +123,54 @@ pub fn minreal(sys: &StateSpace, tol: Option<f64>) -> Result<StateSpace, LtiErro
     rebuild(sys, a, b, c, sys.d().to_owned())
 }
 
+/// The structurally minimal part of `sys`: the states reached from the inputs through the
+/// nonzero pattern of `B` and `A` and reaching the outputs through `A` and `C` (an entry
+/// is structurally zero when it is exactly `0.0`). The removed states are exactly
+/// uncontrollable or unobservable, so the transfer function is unchanged. The kept states
+/// keep their names and order; the system is returned unchanged when nothing is removed.
+pub fn sminreal(sys: &StateSpace) -> Result<StateSpace, LtiError> {
+    let n = sys.nstates();
+    let (a, b, c) = (sys.a(), sys.b(), sys.c());
+    // Forward reachability: x_j influences x_i when A[i, j] ≠ 0.
+    let mut reached: Vec<bool> = (0..n)
+        .map(|i| (0..b.ncols()).any(|k| b[(i, k)] != 0.0))
+        .collect();
+    let mut stack: Vec<usize> = (0..n).filter(|&i| reached[i]).collect();
+    while let Some(j) = stack.pop() {
+        for i in 0..n {
+            if !reached[i] && a[(i, j)] != 0.0 {
+                reached[i] = true;
+                stack.push(i);
+            }
+        }
+    }
+    // Backward: x_j is seen when C[·, j] ≠ 0 or it influences a seen state.
+    let mut seen: Vec<bool> = (0..n)
+        .map(|j| (0..c.nrows()).any(|k| c[(k, j)] != 0.0))
+        .collect();
+    let mut stack: Vec<usize> = (0..n).filter(|&j| seen[j]).collect();
+    while let Some(i) = stack.pop() {
+        for j in 0..n {
+            if !seen[j] && a[(i, j)] != 0.0 {
+                seen[j] = true;
+                stack.push(j);
+            }
+        }
+    }
+    let keep: Vec<usize> = (0..n).filter(|&i| reached[i] && seen[i]).collect();
+    if keep.len() == n {
+        return Ok(sys.clone());
+    }
+    let k = keep.len();
+    let ar = Mat::from_fn(k, k, |i, j| a[(keep[i], keep[j])]);
+    let br = Mat::from_fn(k, b.ncols(), |i, j| b[(keep[i], j)]);
+    let cr = Mat::from_fn(c.nrows(), k, |i, j| c[(i, keep[j])]);
+    StateSpace::new(ar, br, cr, sys.d().to_owned())?
+        .with_inputs(sys.inputs().iter().cloned())?
+        .with_outputs(sys.outputs().iter().cloned())?
+        .with_states(keep.iter().map(|&i| sys.states()[i].clone()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -208,5 +256,38 @@ mod tests {
             minreal(&g, Some(f64::NAN)),
             Err(LtiError::InvalidArgument(_))
         ));
+    }
+
+    #[test]
+    fn sminreal_drops_structurally_hidden_states_only() {
+        // x1 driven, seen; x2 not driven (only drives x1); x3 driven by x1, seen only
+        // through x4; x4 seen; x5 driven by x1, never seen.
+        let g = StateSpace::from_rows(
+            &[
+                vec![-1.0, 0.5, 0.0, 0.0, 0.0],
+                vec![0.0, -2.0, 0.0, 0.0, 0.0],
+                vec![0.7, 0.0, -3.0, 0.0, 0.0],
+                vec![0.0, 0.0, 1.0, -4.0, 0.0],
+                vec![2.0, 0.0, 0.0, 0.0, -5.0],
+            ],
+            &[vec![1.0], vec![0.0], vec![0.0], vec![0.0], vec![0.0]],
+            &[vec![1.0, 0.0, 0.0, 1.0, 0.0]],
+            &[vec![0.25]],
+        )
+        .and_then(|g| g.with_states(["a", "b", "c", "d", "e"]))
+        .expect("valid system");
+        let m = sminreal(&g).expect("sminreal");
+        assert_eq!(m.states(), ["a", "c", "d"]);
+        assert_eq!(m.a()[(1, 0)], 0.7);
+        assert_same_response(&g, &m, 1e-14);
+        // A numerical (not structural) cancellation is left to `minreal`.
+        let pz = StateSpace::from_rows(
+            &[vec![0.0, 1.0], vec![-2.0, -3.0]],
+            &[vec![0.0], vec![1.0]],
+            &[vec![1.0, 1.0]],
+            &[vec![0.0]],
+        )
+        .expect("valid system");
+        assert_eq!(sminreal(&pz), Ok(pz.clone()));
     }
 }

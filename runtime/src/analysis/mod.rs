@@ -23,7 +23,7 @@ pub mod zeros;
 
 pub use balance::{balreal, balred, hankel_singular_values};
 pub use hidden::remove_hidden_zero_modes;
-pub use minreal::{minreal, minreal_default_tol};
+pub use minreal::{minreal, minreal_default_tol, sminreal};
 pub use poles::{ModalInfo, is_stable, modal_info, poles, spectral_abscissa};
 pub use zeros::{zeros, zeros_default_tol};
 
