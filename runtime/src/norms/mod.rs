@@ -13,7 +13,7 @@
 mod h2;
 mod hamiltonian;
 mod hinf;
-mod peak;
+pub(crate) mod peak;
 
 pub use h2::h2_norm;
 pub use hinf::{

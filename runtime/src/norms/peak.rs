@@ -15,49 +15,26 @@ use faer::{Col, Mat, MatRef, c64};
 use crate::LtiError;
 use crate::freqresp::FrequencyEvaluator;
 
-/// nalgebra's SVD of a small complex matrix (≈3× cheaper than faer's at 3 × 3).
-fn small_svd(
-    g: MatRef<'_, c64>,
-    vectors: bool,
-) -> Option<nalgebra::SVD<nalgebra::Complex<f64>, nalgebra::Dyn, nalgebra::Dyn>> {
-    let gn = nalgebra::DMatrix::<nalgebra::Complex<f64>>::from_fn(g.nrows(), g.ncols(), |i, j| {
-        nalgebra::Complex::new(g[(i, j)].re, g[(i, j)].im)
-    });
-    nalgebra::linalg::SVD::try_new(gn, vectors, vectors, f64::EPSILON, 1000)
-}
-
-fn index_of_max(s: impl Iterator<Item = f64>) -> (usize, f64) {
-    s.enumerate().fold(
-        (0, f64::NEG_INFINITY),
-        |acc, (k, v)| if v > acc.1 { (k, v) } else { acc },
-    )
+fn svd_error(e: impl std::fmt::Debug) -> LtiError {
+    LtiError::Decomposition {
+        algorithm: "SVD of G(jω)".into(),
+        detail: format!("{e:?}"),
+    }
 }
 
 /// The largest singular value of a complex matrix with its singular vectors
-/// (`G v = σ u`, `‖u‖ = ‖v‖ = 1`).
+/// (`G v = σ u`, `‖u‖ = ‖v‖ = 1`), by faer's SVD. (nalgebra's complex SVD was dropped here:
+/// with vectors it returned σ_max 2.4e-7 too high on a 3 × 3 FIREBall response, the
+/// inaccuracy of nalgebra issue #1172.)
 pub(crate) fn top_triplet(g: MatRef<'_, c64>) -> Result<(f64, Col<c64>, Col<c64>), LtiError> {
     let (p, m) = (g.nrows(), g.ncols());
     if p == 0 || m == 0 {
         return Ok((0.0, Col::zeros(p), Col::zeros(m)));
     }
-    if let Some(svd) = small_svd(g, true)
-        && let (Some(u), Some(vt)) = (&svd.u, &svd.v_t)
-    {
-        let (k, s) = index_of_max(svd.singular_values.iter().copied());
-        if s.is_finite() {
-            // V = (Vᴴ)ᴴ: column k of V is the conjugate of row k of Vᴴ.
-            let uc = Col::<c64>::from_fn(p, |i| c64::new(u[(i, k)].re, u[(i, k)].im));
-            let vc = Col::<c64>::from_fn(m, |i| c64::new(vt[(k, i)].re, -vt[(k, i)].im));
-            return Ok((s, uc, vc));
-        }
-    }
-    let svd = g.svd().map_err(|e| LtiError::Decomposition {
-        algorithm: "SVD of G(jω)".into(),
-        detail: format!("{e:?}"),
-    })?;
-    let sv = svd.S().column_vector();
-    let (k, s) = index_of_max((0..sv.nrows()).map(|i| sv[i].re));
-    Ok((s, svd.U().col(k).to_owned(), svd.V().col(k).to_owned()))
+    let svd = g.thin_svd().map_err(svd_error)?;
+    // faer orders the singular values nonincreasingly.
+    let s = svd.S().column_vector()[0].re;
+    Ok((s, svd.U().col(0).to_owned(), svd.V().col(0).to_owned()))
 }
 
 /// `σ_max(G(jω))` only (no vectors).
@@ -72,16 +49,7 @@ pub(crate) fn sigma_max(ev: &FrequencyEvaluator, omega: f64) -> Result<f64, LtiE
     if g.nrows() == 0 || g.ncols() == 0 {
         return Ok(0.0);
     }
-    if let Some(svd) = small_svd(g.as_ref(), false) {
-        let (_, s) = index_of_max(svd.singular_values.iter().copied());
-        if s.is_finite() {
-            return Ok(s);
-        }
-    }
-    let s = g.singular_values().map_err(|e| LtiError::Decomposition {
-        algorithm: "singular values of G(jω)".into(),
-        detail: format!("{e:?}"),
-    })?;
+    let s = g.singular_values().map_err(svd_error)?;
     Ok(s.iter().copied().fold(0.0, f64::max))
 }
 
@@ -209,4 +177,47 @@ pub(crate) fn local_max(
         }
     }
     Ok(best)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// FIREBall's γ2 response at ω = 81.4101469 rad/s (entries of 0.9 beside 1e-14), where
+    /// nalgebra's complex SVD with vectors gave σ_max = 0.897260725 instead of 0.897260511.
+    /// Reference: the largest eigenvalue of the Hermitian `GᴴG` (a second method).
+    #[test]
+    fn top_triplet_is_accurate_on_a_badly_scaled_response() {
+        let g = [
+            [
+                (0.0863107457750312, 0.2121977331242081),
+                (-9.458303735000841e-15, 4.995353278355047e-14),
+                (-4.8976448234742885e-14, -3.58703567120631e-14),
+            ],
+            [
+                (5.615240811294448e-13, 3.7123128283467525e-14),
+                (0.08041050098855304, 0.8936498654457102),
+                (-2.2571187795614896e-13, 3.5454249463515136e-13),
+            ],
+            [
+                (-4.050012172891846e-14, 1.6106769401069066e-14),
+                (-0.00022433690491622315, -0.00012861307971703928),
+                (0.2850910180895663, 0.784039061157889),
+            ],
+        ];
+        let g = Mat::<c64>::from_fn(3, 3, |i, j| c64::new(g[i][j].0, g[i][j].1));
+        let (s, u, v) = top_triplet(g.as_ref()).expect("SVD");
+        let gram = g.adjoint() * &g;
+        let eig = gram
+            .self_adjoint_eigenvalues(faer::Side::Lower)
+            .expect("Hermitian eigenvalues");
+        let reference = eig.iter().copied().fold(0.0, f64::max).sqrt();
+        assert!(
+            (s - reference).abs() <= 1e-13 * reference,
+            "{s} vs {reference}"
+        );
+        assert!((s - 0.897260510777).abs() < 1e-11, "{s}");
+        let residual = (&g * &v - &u * faer::Scale(c64::new(s, 0.0))).norm_l2();
+        assert!(residual <= 1e-14, "‖Gv − σu‖ = {residual:e}");
+    }
 }

@@ -21,6 +21,7 @@ use super::RobustError;
 use super::small::{CMat, from_faer, from_real};
 use crate::analysis::remove_hidden_zero_modes;
 use crate::freqresp::FrequencyEvaluator;
+use crate::norms::peak::top_triplet;
 use crate::norms::{NormStatus, hinf_norm};
 use crate::uncertain::UncertainSystem;
 
@@ -148,25 +149,18 @@ impl<'a> DeltaGain<'a> {
         // F = M₂₂ + M₂₁ Δ R.
         let dr = CMat::from_fn(q, mi, |i, j| r[(i, j)] * dvals[i]);
         let f = &m22 + &m21 * dr;
-        let svd = f.clone().svd(true, true);
-        let (kmax, _) =
-            svd.singular_values
-                .iter()
-                .enumerate()
-                .fold(
-                    (0, f64::NEG_INFINITY),
-                    |acc, (i, &s)| {
-                        if s > acc.1 { (i, s) } else { acc }
-                    },
-                );
-        let (u, vt) = (
-            svd.u.expect("SVD computed with U"),
-            svd.v_t.expect("SVD computed with Vᴴ"),
-        );
-        let uk = u.column(kmax);
-        let vk = vt.row(kmax).adjoint();
+        let fm = faer::Mat::<faer::c64>::from_fn(p, mi, |i, j| {
+            faer::c64::new(f[(i, j)].re, f[(i, j)].im)
+        });
+        let (_, u, v) = top_triplet(fm.as_ref())?;
+        let to_na = |c: &faer::Col<faer::c64>| {
+            nalgebra::DVector::<Complex<f64>>::from_fn(c.nrows(), |i, _| {
+                Complex::new(c[i].re, c[i].im)
+            })
+        };
+        let (uk, vk) = (to_na(&u), to_na(&v));
         let ul = uk.adjoint() * &l; // 1 × q
-        let rv = &r * vk; // q × 1
+        let rv = &r * &vk; // q × 1
         let mut g = vec![0.0; k];
         for (j, &c) in chans.iter().enumerate() {
             g[c] += (ul[(0, j)] * rv[(j, 0)]).re;

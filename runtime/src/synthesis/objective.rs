@@ -465,16 +465,9 @@ impl TuningProblem {
     }
 }
 
-/// The top singular triplet `(σ, u, v)` of a complex matrix.
+/// The top singular triplet `(σ, u, v)` of a complex matrix (shared with the norms).
 fn top_triplet(g: &Mat<c64>) -> Result<(f64, Col<c64>, Col<c64>), SynthesisError> {
-    let svd = g.svd().map_err(|e| {
-        SynthesisError::Lti(LtiError::Decomposition {
-            algorithm: "SVD (peak planes)".into(),
-            detail: format!("{e:?}"),
-        })
-    })?;
-    let s = svd.S().column_vector()[0].re;
-    Ok((s, svd.U().col(0).to_owned(), svd.V().col(0).to_owned()))
+    Ok(crate::norms::peak::top_triplet(g.as_ref())?)
 }
 
 /// The maximiser of `σ_max(G(jω))` on `[lo, hi]` by golden-section search in `ln ω`
