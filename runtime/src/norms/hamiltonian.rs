@@ -18,8 +18,10 @@
 //!   condition number); the singular values of `K` are `γ ± σᵢ(D)`, so
 //!   `cond(K) = (γ + σ_max(D)) / (γ − σ_max(D))`, and `H(γ)` is accurate as long as `γ`
 //!   is not too close to `σ_max(D)`.
-//! - **Extended pencil** (when `cond(K) > 10⁴`, i.e. `γ` within about `2·10⁻⁴` relative of
-//!   `σ_max(D)`, typically a peak at or near infinity): the `(2n+m+p)` pencil above, with
+//! - **Extended pencil** (when `cond(K) > 10²`, i.e. `γ` within about 2 % of `σ_max(D)`,
+//!   typically a flat peak just above the high-frequency gain; and whenever the Hamiltonian
+//!   gives an odd number of crossings, which a stable system at a level above
+//!   `σ_max(G(0))` and `σ_max(D)` cannot have): the `(2n+m+p)` pencil above, with
 //!   no inversion at all, solved by faer's real QZ (eigenvalues only); the `m+p`
 //!   infinite eigenvalues are discarded.
 //!
@@ -39,8 +41,11 @@ use faer::{Mat, MatRef, Par, c64};
 
 use crate::LtiError;
 
-/// Above this condition number of `K(γ)` the extended pencil is used.
-const MAX_COND_K: f64 = 1e4;
+/// Above this condition number of `K(γ)` the extended pencil is used: the Hamiltonian's
+/// eigenvalues lose about `cond(K)` in accuracy (at `cond(K) = 6.5e3`, S&P Example 2.11's
+/// tuned loop had imaginary eigenvalues computed with real parts of 1e-6, and a peak was
+/// missed).
+const MAX_COND_K: f64 = 1e2;
 
 /// Up to this size nalgebra's Francis QR is faster than faer's (measured 2-3× at 12..64,
 /// even at 128; faer's multishift QR with early deflation wins above).
@@ -110,13 +115,23 @@ impl LevelTest {
     /// value of `G(jω)`, from the purely imaginary eigenvalues of `H(γ)`.
     pub(crate) fn crossings(&self, gamma: f64) -> Result<(Vec<f64>, Formulation), LtiError> {
         let cond_k = (gamma + self.sigma_d) / (gamma - self.sigma_d);
-        let (eigs, scale, form) = if cond_k.is_finite() && cond_k > 0.0 && cond_k <= MAX_COND_K {
+        if cond_k.is_finite() && cond_k > 0.0 && cond_k <= MAX_COND_K {
             let (e, s) = self.hamiltonian_eigenvalues(gamma)?;
-            (e, s, Formulation::Hamiltonian)
-        } else {
-            let (e, s) = self.pencil_eigenvalues(gamma)?;
-            (e, s, Formulation::ExtendedPencil)
-        };
+            let omegas = self.imaginary(&e, s);
+            // Every σᵢ(G(jω)) starts below γ at ω = 0 and ends below it at ∞ (the caller's
+            // γ exceeds σ_max(G(0)) and σ_max(D)), so the crossings come in pairs: an odd
+            // count means an eigenvalue pushed off the axis by rounding (near-tangent
+            // crossings of a flat peak). The pencil settles it.
+            if omegas.len().is_multiple_of(2) {
+                return Ok((omegas, Formulation::Hamiltonian));
+            }
+        }
+        let (e, s) = self.pencil_eigenvalues(gamma)?;
+        Ok((self.imaginary(&e, s), Formulation::ExtendedPencil))
+    }
+
+    /// The frequencies `ω ≥ 0` of the (numerically) imaginary eigenvalues, ascending.
+    fn imaginary(&self, eigs: &[c64], scale: f64) -> Vec<f64> {
         let abs_floor = 1e3 * f64::EPSILON * scale;
         let mut omegas: Vec<f64> = eigs
             .iter()
@@ -126,7 +141,7 @@ impl LevelTest {
             .collect();
         omegas.sort_by(f64::total_cmp);
         omegas.dedup();
-        Ok((omegas, form))
+        omegas
     }
 
     /// Eigenvalues of the `2n × 2n` Hamiltonian `H(γ)` and `‖H‖_F`.

@@ -205,3 +205,46 @@ fn badly_scaled_states_give_the_same_norm() {
     );
     assert!((h0.omega_peak - h1.omega_peak).abs() <= 1e-8 * h0.omega_peak);
 }
+
+/// S&P Example 2.11's tuned mixed-sensitivity loop (8 states): a flat peak of 1.3757094 at
+/// 0.413 rad/s, 3e-4 above σ_max(D) = 1.37526, and a second peak of 1.3756771 at 18.4 rad/s.
+/// At `cond(K(γ)) = 6.5e3` the Hamiltonian's eigenvalues near 0.34 rad/s had real parts of
+/// 1e-6 and the first peak was missed. Reference: a dense grid of 20 001 frequencies.
+#[test]
+fn flat_peak_just_above_the_feedthrough_is_found() {
+    let sys = crate::io::system_from_json(include_str!("../../tests/data/flat_peak_above_d.json"))
+        .expect("test system");
+    let omegas: Vec<f64> = (0..20_001)
+        .map(|i| 10f64.powf(-3.0 + 6.0 * f64::from(i) / 20_000.0))
+        .collect();
+    let grid = crate::freqresp::sigma(&sys, &omegas)
+        .expect("frequency response")
+        .iter()
+        .map(|s| s[0])
+        .fold(0.0, f64::max);
+    for tol in [1e-6, 1e-9, 1e-12] {
+        let h = hinf_norm_with(
+            &sys,
+            &HinfOptions {
+                tol,
+                ..HinfOptions::default()
+            },
+        )
+        .expect("norm");
+        assert!(
+            h.value >= grid * (1.0 - 1e-12),
+            "tol {tol}: {} < grid {grid}",
+            h.value
+        );
+        assert!(
+            h.value <= grid * (1.0 + 1e-8),
+            "tol {tol}: {} vs grid {grid}",
+            h.value
+        );
+        assert!(
+            (h.omega_peak - 0.4132).abs() < 1e-3,
+            "tol {tol}: ω = {}",
+            h.omega_peak
+        );
+    }
+}
