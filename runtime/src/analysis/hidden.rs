@@ -3,7 +3,8 @@
 //! a free translation). They leave every transfer function unchanged but put a pole on the
 //! imaginary axis, where an H∞ norm or a stability test would see it.
 //!
-//! Method: `A = U Σ Vᵀ`; the `r` singular values below `tol · σ_max(A)` give the right
+//! Method: the structurally hidden states are dropped first ([`super::sminreal`], exact);
+//! the rest is equilibrated ([`crate::scaling::equilibrate`]), then `A = U Σ Vᵀ`; the `r` singular values below `tol · σ_max(A)` give the right
 //! null space `V₀` (`A V₀ ≈ 0`) and the left one `W₀` (`W₀ᵀ A ≈ 0`). When the zero
 //! eigenvalue is semisimple (`W₀ᵀ V₀` invertible), `ker W₀ᵀ` is an invariant complement of
 //! `span V₀`: with an orthonormal basis `N` of it and the oblique projector
@@ -35,6 +36,52 @@ pub fn remove_hidden_zero_modes(
     sys: &StateSpace,
     tol: f64,
 ) -> Result<(StateSpace, usize), LtiError> {
+    // Structurally hidden states go first (exact) when they hide no pole off zero in the
+    // closed right half-plane; the rank decisions below then work on the rest,
+    // equilibrated, so that `tol` is relative to balanced entries.
+    let reduced = if hides_only_stable_or_zero_poles(sys, tol)? {
+        super::sminreal(sys)?
+    } else {
+        sys.clone()
+    };
+    let structural = sys.nstates() - reduced.nstates();
+    let eq = crate::scaling::equilibrate(&reduced)?.system;
+    let (out, r) = remove_numerically(&eq, tol)?;
+    if r == 0 && structural == 0 {
+        return Ok((sys.clone(), 0));
+    }
+    if r == 0 {
+        return Ok((reduced, structural));
+    }
+    Ok((out, structural + r))
+}
+
+/// Whether the states [`super::sminreal`] drops carry only poles in the open left
+/// half-plane or at zero (`|λ| ≤ √tol · ‖A‖`). In the structural Kalman ordering (reached
+/// and unseen, unreached and unseen, unreached and seen) `A` restricted to them is block
+/// triangular, so its eigenvalues are exactly the hidden poles.
+fn hides_only_stable_or_zero_poles(sys: &StateSpace, tol: f64) -> Result<bool, LtiError> {
+    let keep = super::minreal::structurally_minimal_states(sys);
+    let dropped: Vec<usize> = (0..sys.nstates()).filter(|i| !keep.contains(i)).collect();
+    if dropped.is_empty() {
+        return Ok(true);
+    }
+    let a = sys.a();
+    let scale = a.norm_l2().max(f64::MIN_POSITIVE);
+    let block = Mat::from_fn(dropped.len(), dropped.len(), |r, c| {
+        a[(dropped[r], dropped[c])]
+    });
+    let eigs = block.eigenvalues().map_err(|e| LtiError::Decomposition {
+        algorithm: "eigenvalues of the structurally hidden block".into(),
+        detail: format!("{e:?}"),
+    })?;
+    Ok(eigs
+        .iter()
+        .all(|z| z.re < -1e-12 * scale || z.norm() <= tol.sqrt() * scale))
+}
+
+/// The SVD-based removal of the module documentation, on an equilibrated system.
+fn remove_numerically(sys: &StateSpace, tol: f64) -> Result<(StateSpace, usize), LtiError> {
     let n = sys.nstates();
     if n == 0 {
         return Ok((sys.clone(), 0));
@@ -145,5 +192,31 @@ mod tests {
         let (red, removed) = remove_hidden_zero_modes(&sys2, 1e-10).unwrap();
         assert_eq!(removed, 0);
         assert_eq!(red.nstates(), 2);
+    }
+
+    /// A structurally hidden unstable pole stays (hiding it would certify an unstable loop);
+    /// a structurally hidden stable one and an undriven integrator go.
+    #[test]
+    fn structural_removal_never_hides_an_unstable_pole() {
+        let sys = |p: f64| {
+            StateSpace::from_rows(
+                &[vec![-1.0, 0.0, 0.0], vec![0.0, p, 0.0], vec![0.0, 0.0, 0.0]],
+                &[vec![1.0], vec![0.0], vec![0.0]],
+                &[vec![1.0, 1.0, 1.0]],
+                &[vec![0.0]],
+            )
+            .expect("valid system")
+        };
+        let (red, removed) = remove_hidden_zero_modes(&sys(2.0), 1e-15).unwrap();
+        assert_eq!(removed, 1, "only the integrator goes");
+        let poles = crate::analysis::poles(&red).unwrap();
+        assert!(
+            poles.iter().any(|z| (z.re - 2.0).abs() < 1e-12),
+            "{poles:?}"
+        );
+        let (red, removed) = remove_hidden_zero_modes(&sys(-2.0), 1e-15).unwrap();
+        assert_eq!(removed, 2);
+        assert_eq!(red.nstates(), 1);
+        assert!((red.a()[(0, 0)] + 1.0).abs() < 1e-15);
     }
 }

@@ -129,6 +129,23 @@ pub fn minreal(sys: &StateSpace, tol: Option<f64>) -> Result<StateSpace, LtiErro
 /// uncontrollable or unobservable, so the transfer function is unchanged. The kept states
 /// keep their names and order; the system is returned unchanged when nothing is removed.
 pub fn sminreal(sys: &StateSpace) -> Result<StateSpace, LtiError> {
+    let keep = structurally_minimal_states(sys);
+    if keep.len() == sys.nstates() {
+        return Ok(sys.clone());
+    }
+    let (a, b, c) = (sys.a(), sys.b(), sys.c());
+    let k = keep.len();
+    let ar = Mat::from_fn(k, k, |i, j| a[(keep[i], keep[j])]);
+    let br = Mat::from_fn(k, b.ncols(), |i, j| b[(keep[i], j)]);
+    let cr = Mat::from_fn(c.nrows(), k, |i, j| c[(i, keep[j])]);
+    StateSpace::new(ar, br, cr, sys.d().to_owned())?
+        .with_inputs(sys.inputs().iter().cloned())?
+        .with_outputs(sys.outputs().iter().cloned())?
+        .with_states(keep.iter().map(|&i| sys.states()[i].clone()))
+}
+
+/// The indices (ascending) of the states [`sminreal`] keeps.
+pub(crate) fn structurally_minimal_states(sys: &StateSpace) -> Vec<usize> {
     let n = sys.nstates();
     let (a, b, c) = (sys.a(), sys.b(), sys.c());
     // Forward reachability: x_j influences x_i when A[i, j] ≠ 0.
@@ -157,18 +174,7 @@ pub fn sminreal(sys: &StateSpace) -> Result<StateSpace, LtiError> {
             }
         }
     }
-    let keep: Vec<usize> = (0..n).filter(|&i| reached[i] && seen[i]).collect();
-    if keep.len() == n {
-        return Ok(sys.clone());
-    }
-    let k = keep.len();
-    let ar = Mat::from_fn(k, k, |i, j| a[(keep[i], keep[j])]);
-    let br = Mat::from_fn(k, b.ncols(), |i, j| b[(keep[i], j)]);
-    let cr = Mat::from_fn(c.nrows(), k, |i, j| c[(i, keep[j])]);
-    StateSpace::new(ar, br, cr, sys.d().to_owned())?
-        .with_inputs(sys.inputs().iter().cloned())?
-        .with_outputs(sys.outputs().iter().cloned())?
-        .with_states(keep.iter().map(|&i| sys.states()[i].clone()))
+    (0..n).filter(|&i| reached[i] && seen[i]).collect()
 }
 
 #[cfg(test)]
