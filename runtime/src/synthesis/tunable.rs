@@ -242,18 +242,20 @@ fn stable_denominator(eta: &[f64], margin: f64) -> (Vec<f64>, Vec<Vec<f64>>) {
     (den, dden)
 }
 
-/// Factor parameters `η` of a monic polynomial with the given roots (projected into
-/// `Re s < −m` first).
+/// Factor parameters `η` of a monic polynomial with the given roots (those not in
+/// `Re s < −m` projected into it first).
 fn stable_factor_parameters(roots: &[faer::c64], margin: f64) -> Result<Vec<f64>, SynthesisError> {
     let n = roots.len();
     // Shifted roots ρ = r + m, projected to Re ρ ≤ −δ.
     let shifted: Vec<faer::c64> = roots
         .iter()
         .map(|r| {
+            // Only a root violating the margin moves (to 1e-3 (1 + |r|) inside it): a
+            // slow but admissible pole (a tuned controller's −2.3e-4) must stay put, or
+            // re-tuning a tuned model would start from another controller.
             let mut rho = faer::c64::new(r.re + margin, r.im);
-            let delta = 1e-3 * (1.0 + r.norm());
-            if rho.re > -delta {
-                rho.re = -delta;
+            if rho.re > -1e-12 * (1.0 + r.norm()) {
+                rho.re = -1e-3 * (1.0 + r.norm());
             }
             rho
         })
