@@ -332,8 +332,9 @@ pub fn generalized_plant(module: &Module) -> Result<GeneralizedPlant, Vec<Diagno
             continue;
         }
         let inputs = ports.names(Port::TfIn(id));
+        // `tf_instance`: a driven tunable transfer function stays an open channel.
         let y = low
-            .lower(tf.value, &inputs)
+            .tf_instance(id, &inputs)
             .map_err(|e| vec![e.diagnostic(&format!("`{}`", tf.name), tf.span)])?;
         for (name, src) in ports.names(Port::TfOut(id)).into_iter().zip(y) {
             low.graph.sum(name, vec![(src, 1.0)]);

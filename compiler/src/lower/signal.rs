@@ -686,7 +686,11 @@ impl TfLowering<'_> {
     }
 
     /// An instance of a `tf`: tunable ones stay open, others are inlined.
-    fn tf_instance(&mut self, id: TfId, inputs: &[String]) -> Result<Vec<String>, LowerError> {
+    pub(super) fn tf_instance(
+        &mut self,
+        id: TfId,
+        inputs: &[String],
+    ) -> Result<Vec<String>, LowerError> {
         let tf = &self.module.tfs[id.index()];
         if let Some(t) = self.tunable_tf[id.index()] {
             let (w, z) = (
