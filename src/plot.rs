@@ -93,8 +93,10 @@ where
         .map_err(err)?
         .label("bound (0 dB)")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+    // A weighted transfer rolls off at both ends: the lower middle is where it is not.
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::LowerMiddle)
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 15))
