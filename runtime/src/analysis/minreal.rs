@@ -144,36 +144,36 @@ pub fn sminreal(sys: &StateSpace) -> Result<StateSpace, LtiError> {
         .with_states(keep.iter().map(|&i| sys.states()[i].clone()))
 }
 
+/// The states reachable from `seeds` along the edges `edge(from, to)` (graph search).
+fn closure(seeds: impl Iterator<Item = bool>, edge: impl Fn(usize, usize) -> bool) -> Vec<bool> {
+    let mut mark: Vec<bool> = seeds.collect();
+    let n = mark.len();
+    let mut stack: Vec<usize> = (0..n).filter(|&i| mark[i]).collect();
+    while let Some(from) = stack.pop() {
+        for (to, m) in mark.iter_mut().enumerate() {
+            if !*m && edge(from, to) {
+                *m = true;
+                stack.push(to);
+            }
+        }
+    }
+    mark
+}
+
 /// The indices (ascending) of the states [`sminreal`] keeps.
 pub(crate) fn structurally_minimal_states(sys: &StateSpace) -> Vec<usize> {
     let n = sys.nstates();
     let (a, b, c) = (sys.a(), sys.b(), sys.c());
-    // Forward reachability: x_j influences x_i when A[i, j] ≠ 0.
-    let mut reached: Vec<bool> = (0..n)
-        .map(|i| (0..b.ncols()).any(|k| b[(i, k)] != 0.0))
-        .collect();
-    let mut stack: Vec<usize> = (0..n).filter(|&i| reached[i]).collect();
-    while let Some(j) = stack.pop() {
-        for i in 0..n {
-            if !reached[i] && a[(i, j)] != 0.0 {
-                reached[i] = true;
-                stack.push(i);
-            }
-        }
-    }
-    // Backward: x_j is seen when C[·, j] ≠ 0 or it influences a seen state.
-    let mut seen: Vec<bool> = (0..n)
-        .map(|j| (0..c.nrows()).any(|k| c[(k, j)] != 0.0))
-        .collect();
-    let mut stack: Vec<usize> = (0..n).filter(|&j| seen[j]).collect();
-    while let Some(i) = stack.pop() {
-        for j in 0..n {
-            if !seen[j] && a[(i, j)] != 0.0 {
-                seen[j] = true;
-                stack.push(j);
-            }
-        }
-    }
+    // Forward: x_i is reached when B[i, ·] ≠ 0 or a reached x_j drives it (A[i, j] ≠ 0).
+    let reached = closure(
+        (0..n).map(|i| (0..b.ncols()).any(|k| b[(i, k)] != 0.0)),
+        |from, to| a[(to, from)] != 0.0,
+    );
+    // Backward: x_j is seen when C[·, j] ≠ 0 or it drives a seen x_i (A[i, j] ≠ 0).
+    let seen = closure(
+        (0..n).map(|j| (0..c.nrows()).any(|k| c[(k, j)] != 0.0)),
+        |from, to| a[(from, to)] != 0.0,
+    );
     (0..n).filter(|&i| reached[i] && seen[i]).collect()
 }
 
