@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 mod analyze;
 mod check;
 mod emit;
+mod fit;
 mod fmt;
 mod lft;
 mod model;
@@ -58,6 +59,9 @@ enum Command {
     /// gondola angles over time (CSV, plots), APE and RPE per axis in arcsec beside their
     /// frequency-domain prediction.
     Simulate(simulate::SimulateArgs),
+    /// Fit uncertain parameters (dampings) within their ranges to a measured one-sided PSD of
+    /// an output driven by a white input: fitted values, overrides file, model-VS-data plot.
+    Fit(fit::FitArgs),
 }
 
 fn main() -> ExitCode {
@@ -73,6 +77,7 @@ fn main() -> ExitCode {
         Command::Tune(args) => tune::run(&args),
         Command::Robust(args) => robust::run(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Fit(args) => fit::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -218,3 +218,101 @@ pub fn time_plot(
 ) -> Result<Vec<PathBuf>, String> {
     svg_and_png!(dir, name, |root| draw_time(root, title, y_desc, t, series))
 }
+
+fn draw_psd<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    y_desc: &str,
+    freqs_hz: &[f64],
+    series: &[(String, Vec<f64>)],
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (_, v) in series {
+        for &x in v.iter().filter(|x| x.is_finite() && **x > 0.0) {
+            lo = lo.min(x);
+            hi = hi.max(x);
+        }
+    }
+    if !lo.is_finite() || hi <= lo {
+        let c = if lo.is_finite() { lo } else { 1.0 };
+        (lo, hi) = (c / 10.0, c * 10.0);
+    }
+    // A margin of a factor 2 on each side.
+    let (lo, hi) = (lo / 2.0, hi * 2.0);
+    let (f0, f1) = match (freqs_hz.first(), freqs_hz.last()) {
+        (Some(&a), Some(&b)) if b > a && a > 0.0 => (a, b),
+        (Some(&a), _) if a > 0.0 => (a / 2.0, a * 2.0),
+        _ => (0.01, 1.0),
+    };
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(48)
+        .y_label_area_size(80)
+        .build_cartesian_2d((f0..f1).log_scale(), (lo..hi).log_scale())
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("frequency (Hz)")
+        .y_desc(y_desc)
+        .x_label_formatter(&|x| crate::numfmt::sig(*x, 2))
+        .y_label_formatter(&|y| format!("{y:.0e}"))
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 17))
+        .draw()
+        .map_err(err)?;
+    // The measurement thin and light, the models bold on top of it.
+    let styles = [
+        ShapeStyle::from(&RGBColor(110, 110, 110)).stroke_width(1),
+        ShapeStyle::from(&RED).stroke_width(2),
+        ShapeStyle::from(&BLUE).stroke_width(2),
+        ShapeStyle::from(&RGBColor(0, 140, 0)).stroke_width(2),
+        ShapeStyle::from(&MAGENTA).stroke_width(2),
+    ];
+    for (i, (name, v)) in series.iter().enumerate() {
+        let style = styles[i % styles.len()];
+        chart
+            .draw_series(LineSeries::new(
+                freqs_hz
+                    .iter()
+                    .zip(v)
+                    .filter(|(_, y)| y.is_finite() && **y > 0.0)
+                    .map(|(&x, &y)| (x, y.clamp(lo, hi))),
+                style,
+            ))
+            .map_err(err)?
+            .label(name.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Writes `DIR/NAME.svg` and `DIR/NAME.png`: log-log densities against the frequencies
+/// `freqs_hz` (Hz), in the unit named by `y_desc`; `series[0]` is the measurement (thin,
+/// grey), the others models (bold, one colour each). Non-positive values are not drawn.
+pub fn psd_plot(
+    dir: &Path,
+    name: &str,
+    title: &str,
+    y_desc: &str,
+    freqs_hz: &[f64],
+    series: &[(String, Vec<f64>)],
+) -> Result<Vec<PathBuf>, String> {
+    svg_and_png!(dir, name, |root| draw_psd(
+        root, title, y_desc, freqs_hz, series
+    ))
+}
