@@ -138,6 +138,18 @@ pub fn sigma_plot(
     svg_and_png!(dir, name, |root| draw_sigma(root, title, omegas, curves))
 }
 
+/// The smallest and largest values of the named series that pass `keep` (`(∞, −∞)` when
+/// none does).
+fn value_range(series: &[(String, Vec<f64>)], keep: impl Fn(f64) -> bool) -> (f64, f64) {
+    series
+        .iter()
+        .flat_map(|(_, v)| v.iter().copied())
+        .filter(|&x| keep(x))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+            (lo.min(x), hi.max(x))
+        })
+}
+
 fn draw_time<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     title: &str,
@@ -150,13 +162,7 @@ where
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(err)?;
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for (_, v) in series {
-        for &x in v.iter().filter(|x| x.is_finite()) {
-            lo = lo.min(x);
-            hi = hi.max(x);
-        }
-    }
+    let (mut lo, mut hi) = value_range(series, |x| x.is_finite());
     if !lo.is_finite() || hi <= lo {
         let c = if lo.is_finite() { lo } else { 0.0 };
         (lo, hi) = (c - 1.0, c + 1.0);
@@ -231,13 +237,7 @@ where
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(err)?;
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for (_, v) in series {
-        for &x in v.iter().filter(|x| x.is_finite() && **x > 0.0) {
-            lo = lo.min(x);
-            hi = hi.max(x);
-        }
-    }
+    let (mut lo, mut hi) = value_range(series, |x| x.is_finite() && x > 0.0);
     if !lo.is_finite() || hi <= lo {
         let c = if lo.is_finite() { lo } else { 1.0 };
         (lo, hi) = (c / 10.0, c * 10.0);
