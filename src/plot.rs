@@ -18,6 +18,23 @@ fn register_font() {
     });
 }
 
+/// Draws the legend box (at `SeriesLabelPosition::$pos`) in the house style and presents
+/// the figure: the common end of every `draw_*` function.
+macro_rules! legend_and_present {
+    ($chart:ident, $root:ident, $err:ident, $pos:ident) => {{
+        $chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::$pos)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 15))
+            .draw()
+            .map_err($err)?;
+        $root.present().map_err($err)?;
+        Ok(())
+    }};
+}
+
 fn draw_sigma<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     title: &str,
@@ -94,16 +111,7 @@ where
         .label("bound (0 dB)")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
     // A weighted transfer rolls off at both ends: the lower middle is where it is not.
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerMiddle)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .draw()
-        .map_err(err)?;
-    root.present().map_err(err)?;
-    Ok(())
+    legend_and_present!(chart, root, err, LowerMiddle)
 }
 
 /// Draws one figure into `DIR/NAME.svg` and `DIR/NAME.png` (960 × 600) with the same
@@ -201,15 +209,7 @@ where
             .label(name.as_str())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .draw()
-        .map_err(err)?;
-    root.present().map_err(err)?;
-    Ok(())
+    legend_and_present!(chart, root, err, MiddleRight)
 }
 
 /// Writes `DIR/NAME.svg` and `DIR/NAME.png`: each named series against the times `t` (s),
@@ -289,16 +289,7 @@ where
             .label(name.as_str())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .draw()
-        .map_err(err)?;
-    root.present().map_err(err)?;
-    Ok(())
+    legend_and_present!(chart, root, err, LowerLeft)
 }
 
 /// Writes `DIR/NAME.svg` and `DIR/NAME.png`: log-log densities against the frequencies
