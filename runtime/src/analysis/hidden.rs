@@ -3,9 +3,10 @@
 //! a free translation). They leave every transfer function unchanged but put a pole on the
 //! imaginary axis, where an H∞ norm or a stability test would see it.
 //!
-//! Method: the structurally hidden states are dropped first ([`super::sminreal`], exact);
-//! the rest is equilibrated ([`crate::scaling::equilibrate`]), then `A = U Σ Vᵀ`; the `r` singular values below `tol · σ_max(A)` give the right
-//! null space `V₀` (`A V₀ ≈ 0`) and the left one `W₀` (`W₀ᵀ A ≈ 0`). When the zero
+//! Method: the structurally hidden states are dropped first ([`super::sminreal`], exact)
+//! unless they carry a pole off zero in the closed right half-plane; the rest is
+//! equilibrated ([`crate::scaling::equilibrate`]), then `A = U Σ Vᵀ`; the `r` singular
+//! values below `tol · σ_max(A)` give the right null space `V₀` (`A V₀ ≈ 0`) and the left one `W₀` (`W₀ᵀ A ≈ 0`). When the zero
 //! eigenvalue is semisimple (`W₀ᵀ V₀` invertible), `ker W₀ᵀ` is an invariant complement of
 //! `span V₀`: with an orthonormal basis `N` of it and the oblique projector
 //! `Π = I − V₀ (W₀ᵀ V₀)⁻¹ W₀ᵀ`, the system splits into `ȧ = 0·a + …` on `span V₀` and
@@ -16,6 +17,7 @@
 
 use faer::Mat;
 
+use super::minreal::{keep_states, structurally_minimal_states};
 use super::svd_full;
 use crate::{LtiError, StateSpace};
 
@@ -39,8 +41,9 @@ pub fn remove_hidden_zero_modes(
     // Structurally hidden states go first (exact) when they hide no pole off zero in the
     // closed right half-plane; the rank decisions below then work on the rest,
     // equilibrated, so that `tol` is relative to balanced entries.
-    let reduced = if hides_only_stable_or_zero_poles(sys, tol)? {
-        super::sminreal(sys)?
+    let keep = structurally_minimal_states(sys);
+    let reduced = if hides_only_stable_or_zero_poles(sys, &keep, tol)? {
+        keep_states(sys, &keep)?
     } else {
         sys.clone()
     };
@@ -56,13 +59,20 @@ pub fn remove_hidden_zero_modes(
     Ok((out, structural + r))
 }
 
-/// Whether the states [`super::sminreal`] drops carry only poles in the open left
-/// half-plane or at zero (`|λ| ≤ √tol · ‖A‖`). In the structural Kalman ordering (reached
-/// and unseen, unreached and unseen, unreached and seen) `A` restricted to them is block
-/// triangular, so its eigenvalues are exactly the hidden poles.
-fn hides_only_stable_or_zero_poles(sys: &StateSpace, tol: f64) -> Result<bool, LtiError> {
-    let keep = super::minreal::structurally_minimal_states(sys);
-    let dropped: Vec<usize> = (0..sys.nstates()).filter(|i| !keep.contains(i)).collect();
+/// Whether the states outside `keep` (those [`super::sminreal`] drops) carry only poles in
+/// the open left half-plane or at zero (`|λ| ≤ √tol · ‖A‖`). In the structural Kalman
+/// ordering (reached and unseen, unreached and unseen, unreached and seen) `A` restricted
+/// to them is block triangular, so its eigenvalues are exactly the hidden poles.
+fn hides_only_stable_or_zero_poles(
+    sys: &StateSpace,
+    keep: &[usize],
+    tol: f64,
+) -> Result<bool, LtiError> {
+    let mut kept = vec![false; sys.nstates()];
+    for &i in keep {
+        kept[i] = true;
+    }
+    let dropped: Vec<usize> = (0..sys.nstates()).filter(|&i| !kept[i]).collect();
     if dropped.is_empty() {
         return Ok(true);
     }

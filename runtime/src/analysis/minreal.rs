@@ -129,7 +129,12 @@ pub fn minreal(sys: &StateSpace, tol: Option<f64>) -> Result<StateSpace, LtiErro
 /// uncontrollable or unobservable, so the transfer function is unchanged. The kept states
 /// keep their names and order; the system is returned unchanged when nothing is removed.
 pub fn sminreal(sys: &StateSpace) -> Result<StateSpace, LtiError> {
-    let keep = structurally_minimal_states(sys);
+    keep_states(sys, &structurally_minimal_states(sys))
+}
+
+/// The subsystem on the states `keep` (ascending indices): `(A[keep, keep], B[keep, ·],
+/// C[·, keep], D)`, names kept; `sys` itself when `keep` holds every state.
+pub(crate) fn keep_states(sys: &StateSpace, keep: &[usize]) -> Result<StateSpace, LtiError> {
     if keep.len() == sys.nstates() {
         return Ok(sys.clone());
     }
