@@ -19,6 +19,7 @@ mod norm;
 mod numfmt;
 mod plot;
 mod progress;
+mod report;
 mod robust;
 mod sampling;
 mod simulate;
@@ -62,6 +63,10 @@ enum Command {
     /// Fit uncertain parameters (dampings) within their ranges to a measured one-sided PSD of
     /// an output driven by a white input: fitted values, overrides file, model-VS-data plot.
     Fit(fit::FitArgs),
+    /// The whole study of a model in one run: modes, LFT, γ of the initial and the tuned
+    /// controller (nominal, sampled, worst case), σ plots, PSD and LOS error, as one HTML
+    /// page and Markdown.
+    Report(report::ReportArgs),
 }
 
 fn main() -> ExitCode {
@@ -78,6 +83,7 @@ fn main() -> ExitCode {
         Command::Robust(args) => robust::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::Fit(args) => fit::run(&args),
+        Command::Report(args) => report::run(&args),
     };
     match result {
         Ok(code) => code,

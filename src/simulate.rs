@@ -30,7 +30,11 @@
 //! **Streaming.** Only the current state is kept. The CSV (`--out`) is written as the run
 //! goes, one row every `--decimate` steps (default 1: every step): `t_s`, then the error
 //! axes (`e1_arcsec`, …) and the angles (`theta_p1_rad`, …). The plots use at most
-//! 4000 evenly decimated samples per curve. The percentiles of the metrics keep one `f64`
+//! 4000 evenly decimated samples per curve. With `--plot`, each gondola angle also feeds a
+//! streaming Welch estimator (Hann, segments of the largest power of two ≤ a quarter of
+//! the run, at most 2¹⁶ samples, half overlap): `gondola_psdK.svg/png` shows the simulated
+//! one-sided PSD (rad²/Hz) beside the model's `2 Σ_j |G_kj(j2πf)|²` for the white inputs
+//! (the held noises' roll-off above their rate is not in the model curve). The percentiles of the metrics keep one `f64`
 //! per sample and axis (12 MB per axis-hour at 200 Hz).
 //!
 //! JSON (`--json`), stable keys: `model`, `duration` (s), `rate_hz`, `seed`, `steps`,
@@ -48,8 +52,10 @@ use std::time::Instant;
 use clap::Args;
 use serde::Serialize;
 use skychain_runtime::analysis::remove_hidden_zero_modes;
+use skychain_runtime::freqresp::FrequencyEvaluator;
 use skychain_runtime::plant::GeneralizedPlant;
 use skychain_runtime::pointing::{PointingMetrics, ape_weight, rpe_weight, variance_from_system};
+use skychain_runtime::psd::{Welch, WelchOptions};
 use skychain_runtime::sim::{NoiseChannel, Simulator, WhiteNoise, zoh};
 
 use crate::analyze::load_plant;
@@ -75,9 +81,10 @@ pub struct SimulateArgs {
     /// The LOS-error output group (rad).
     #[arg(long, default_value = "e")]
     error: String,
-    /// The gondola-angle output group (rad), plotted and written to the CSV.
-    #[arg(long, default_value = "theta_p")]
-    angles: String,
+    /// The gondola-angle output group (rad), plotted and written to the CSV [default:
+    /// `theta_p` when the model has it, else none].
+    #[arg(long)]
+    angles: Option<String>,
     /// RPE window (s).
     #[arg(long, default_value_t = 100.0)]
     window: f64,
@@ -131,8 +138,20 @@ const ARCSEC: f64 = 180.0 * 3600.0 / std::f64::consts::PI;
 /// Exact s = 0 poles hidden from the outputs: the tolerance of `skychain analyze`.
 const HIDDEN_TOL: f64 = 1e-15;
 
+/// The gondola-angle group used when `--angles` is not given (if the model has it).
+const DEFAULT_ANGLES: &str = "theta_p";
+
 /// Samples per plotted curve, at most.
 const PLOT_POINTS: u64 = 4000;
+
+/// Welch segment length for a run of `steps` samples: the largest power of two not above a
+/// quarter of the run (so that about seven half-overlapping segments are averaged), between
+/// 2⁸ and 2¹⁶ samples.
+fn psd_segment(steps: u64) -> usize {
+    let quarter = (steps / 4).max(256);
+    let pow = 63 - quarter.leading_zeros();
+    1usize << pow.clamp(8, 16)
+}
 
 /// The noise groups and per-channel rates (Hz), from `--noise` or the default.
 fn noise_spec(
@@ -224,9 +243,17 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
         })
     };
     let err_group = group(&args.error)?;
-    let ang_group = group(&args.angles)?;
+    // The angle group: the one asked for, else `theta_p` when the model has it, else none.
+    let (angles, ang_group) = match &args.angles {
+        Some(name) => (name.clone(), Some(group(name)?)),
+        None => (
+            DEFAULT_ANGLES.to_string(),
+            plant.regulated_group(DEFAULT_ANGLES),
+        ),
+    };
     let naxes = err_group.len;
-    let nang = ang_group.len;
+    let nang = ang_group.map_or(0, |g| g.len);
+    let ang_start = ang_group.map_or(0, |g| g.start);
     let noise = noise_spec(&plant, &args.noise, args.rate)?;
 
     let closed = plant.closed_loop().map_err(|e| e.to_string())?;
@@ -245,7 +272,7 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
         }
     }
     let outputs: Vec<usize> = (err_group.start..err_group.start + naxes)
-        .chain(ang_group.start..ang_group.start + nang)
+        .chain(ang_start..ang_start + nang)
         .collect();
     let sub = nominal
         .select(&inputs, &outputs)
@@ -289,7 +316,7 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
             let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
             let mut head = vec!["t_s".to_string()];
             head.extend((1..=naxes).map(|i| format!("{}{i}_arcsec", args.error)));
-            head.extend((1..=nang).map(|i| format!("{}{i}_rad", args.angles)));
+            head.extend((1..=nang).map(|i| format!("{angles}{i}_rad")));
             writeln!(w, "{}", head.join(",")).map_err(|e| format!("{}: {e}", path.display()))?;
             Some(w)
         }
@@ -300,6 +327,15 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
     let mut plot_e: Vec<Vec<f64>> = vec![Vec::new(); naxes];
     let mut plot_a: Vec<Vec<f64>> = vec![Vec::new(); nang];
     let want_plot = args.plot.is_some();
+    let mut welch: Vec<Welch> = if want_plot {
+        let nperseg = psd_segment(steps);
+        (0..nang)
+            .map(|_| Welch::new(WelchOptions::new(args.rate, nperseg)))
+            .collect::<Result<_, _>>()
+            .map_err(|e| e.to_string())?
+    } else {
+        Vec::new()
+    };
     let mut io_error: Option<std::io::Error> = None;
     let mut line = String::with_capacity(256);
     let sim_start = Instant::now();
@@ -322,6 +358,9 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
             if let Err(e) = w.write_all(line.as_bytes()) {
                 io_error = Some(e);
             }
+        }
+        for (w, &v) in welch.iter_mut().zip(&y[naxes..]) {
+            w.push(v);
         }
         if want_plot && k % plot_every == 0 {
             plot_t.push(t);
@@ -355,7 +394,7 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
         let a_series: Vec<(String, Vec<f64>)> = plot_a
             .into_iter()
             .enumerate()
-            .map(|(i, v)| (label(&args.angles, i + 1), v))
+            .map(|(i, v)| (label(&angles, i + 1), v))
             .collect();
         for (name, title, ydesc, series) in [
             (
@@ -366,12 +405,65 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
             ),
             (
                 "gondola_angles",
-                format!("gondola angles `{}` (seed {})", args.angles, args.seed),
+                format!("gondola angles `{angles}` (seed {})", args.seed),
                 "angle (rad)",
                 &a_series,
             ),
         ] {
+            if series.is_empty() {
+                continue; // no angle group
+            }
             for file in plot::time_plot(dir, name, &title, ydesc, &plot_t, series)? {
+                plots.push(file.display().to_string());
+            }
+        }
+        // The gondola angles' PSD: the run's (Welch) beside the model's.
+        let ang_sys = sub
+            .select(
+                &(0..inputs.len()).collect::<Vec<_>>(),
+                &(naxes..naxes + nang).collect::<Vec<_>>(),
+            )
+            .map_err(|e| e.to_string())?;
+        let eval = FrequencyEvaluator::new(&ang_sys).map_err(|e| e.to_string())?;
+        for (i, w) in welch.iter().enumerate() {
+            let Ok(psd) = w.finish() else {
+                continue; // a run shorter than one segment: no estimate
+            };
+            // Skip the DC bin (the mean is removed from each segment); above that, bins
+            // closer than 0.5 % in frequency to the last one kept are not drawn (a log axis).
+            let mut kept = Vec::new();
+            let mut last = 0.0;
+            for (k, &f) in psd.freqs_hz.iter().enumerate().skip(1) {
+                if f >= last * 1.005 {
+                    kept.push(k);
+                    last = f;
+                }
+            }
+            let freqs: Vec<f64> = kept.iter().map(|&k| psd.freqs_hz[k]).collect();
+            let model: Vec<f64> = freqs
+                .iter()
+                .map(|f| {
+                    eval.eval(std::f64::consts::TAU * f).map_or(0.0, |g| {
+                        2.0 * (0..g.ncols()).map(|j| g[(i, j)].norm_sqr()).sum::<f64>()
+                    })
+                })
+                .collect();
+            let series = vec![
+                (
+                    format!("simulated (Welch, {} segments)", psd.segments),
+                    kept.iter().map(|&k| psd.density[k]).collect(),
+                ),
+                ("model (white inputs)".to_string(), model),
+            ];
+            let title = format!("PSD of the gondola angle {}", label(&angles, i + 1));
+            for file in plot::psd_plot(
+                dir,
+                &format!("gondola_psd{}", i + 1),
+                &title,
+                "PSD (rad²/Hz)",
+                &freqs,
+                &series,
+            )? {
                 plots.push(file.display().to_string());
             }
         }

@@ -21,7 +21,7 @@
 //! `rounds`, `converged`, `checked_points`, `seconds`; then `out` (file written or null),
 //! `seconds`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
@@ -428,7 +428,8 @@ pub fn run(args: &TuneArgs) -> Result<ExitCode, String> {
     if let Some(out) = &args.out {
         let text = std::fs::read_to_string(&args.file)
             .map_err(|e| format!("{}: {e}", args.file.display()))?;
-        let new = rewrite_source(&text, &tuned.tunables)?;
+        let imports = ImportBase::new(&args.file, out)?;
+        let new = rewrite_source(&text, &tuned.tunables, imports.as_ref())?;
         std::fs::write(out, new).map_err(|e| format!("{}: {e}", out.display()))?;
         written = Some(out.display().to_string());
     }
@@ -585,7 +586,53 @@ fn tf_text(num: &[f64], den: &[f64]) -> String {
 /// The source with the initial values of its `tunable` statements replaced by the
 /// tunables' current values (scalars: the written number rescaled, keeping its unit;
 /// transfer functions: `(num) / (den)`). Tunables declared in imported files are refused.
-fn rewrite_source(text: &str, tunables: &[Tunable]) -> Result<String, String> {
+/// Where a rewritten model's imports start from and where the new file goes: `import`
+/// paths are relative to the importing file, so a model written to another directory has
+/// its imports rewritten relative to that directory.
+struct ImportBase {
+    /// The source file's directory (canonical).
+    from: PathBuf,
+    /// The output file's directory (canonical).
+    to: PathBuf,
+}
+
+impl ImportBase {
+    /// `None` when the output is in the source's directory (nothing to rewrite).
+    fn new(source: &Path, out: &Path) -> Result<Option<Self>, String> {
+        let dir = |p: &Path| {
+            let parent = p.parent().filter(|d| !d.as_os_str().is_empty());
+            parent
+                .unwrap_or_else(|| Path::new("."))
+                .canonicalize()
+                .map_err(|e| format!("{}: {e}", p.display()))
+        };
+        let (from, to) = (dir(source)?, dir(out)?);
+        Ok((from != to).then_some(Self { from, to }))
+    }
+
+    /// `path` (relative to the source's directory) relative to the output's directory.
+    fn rebase(&self, path: &str) -> String {
+        let target = self.from.join(path);
+        let target = target.canonicalize().unwrap_or(target);
+        let t: Vec<_> = target.components().collect();
+        let o: Vec<_> = self.to.components().collect();
+        let common = t.iter().zip(&o).take_while(|(a, b)| a == b).count();
+        let mut rel = PathBuf::new();
+        for _ in common..o.len() {
+            rel.push("..");
+        }
+        for c in &t[common..] {
+            rel.push(c);
+        }
+        rel.display().to_string()
+    }
+}
+
+fn rewrite_source(
+    text: &str,
+    tunables: &[Tunable],
+    imports: Option<&ImportBase>,
+) -> Result<String, String> {
     let (file, diags) = skychain_dsl::parser::parse(0, text);
     if !diags.is_empty() {
         return Err("the model no longer parses".into());
@@ -636,6 +683,12 @@ fn rewrite_source(text: &str, tunables: &[Tunable]) -> Result<String, String> {
                 seen.push(t.name.clone());
                 edits.push((value.span.start, value.span.end, tf_text(num, den)));
             }
+            StmtKind::Import { path } => {
+                if let Some(base) = imports {
+                    let new = base.rebase(&path.value);
+                    edits.push((path.span.start, path.span.end, format!("\"{new}\"")));
+                }
+            }
             _ => {}
         }
     }
@@ -672,6 +725,24 @@ mod tests {
     }
 
     #[test]
+    fn imports_are_rebased_on_the_output_directory() {
+        let base = ImportBase {
+            from: PathBuf::from("/work/models"),
+            to: PathBuf::from("/tmp/report"),
+        };
+        assert_eq!(
+            base.rebase("common/pointing.chain"),
+            "../../work/models/common/pointing.chain"
+        );
+        let src = "import \"common/pointing.chain\"\ntunable tau = 66 ms in [1 ms, 10 s]\n";
+        let out = rewrite_source(src, &[], Some(&base)).unwrap();
+        assert_eq!(
+            out,
+            "import \"../../work/models/common/pointing.chain\"\ntunable tau = 66 ms in [1 ms, 10 s]\n"
+        );
+    }
+
+    #[test]
     fn rewrites_tunable_values_in_place() {
         let src = "tunable tau = 66 ms in [1 ms, 10 s]  // keep\ntunable tf K order 1 = 2 / (s + 1) stable\n";
         let tunables = vec![
@@ -696,7 +767,7 @@ mod tests {
                 repeats: 1,
             },
         ];
-        let out = rewrite_source(src, &tunables).unwrap();
+        let out = rewrite_source(src, &tunables, None).unwrap();
         assert_eq!(
             out,
             "tunable tau = 500 ms in [1 ms, 10 s]  // keep\ntunable tf K order 1 = (0.5 s + 3) / (s + 4) stable\n"

@@ -108,6 +108,31 @@ fn asymmetric_range_in_physical_units() {
     assert!(a < -2.0, "destabilising a = {a}");
 }
 
+/// A peak at ω = 0 of a loop whose LFT carries an extra s = 0 state (the parameter-dependent
+/// plant `k/(s² + c s + 1)` of tune_axis): the closed form at DC is
+/// `W1(0) / (1 + k K(0)) = 1000 / (1 + 0.5 k)`, largest at the lower end k = 1.6.
+#[test]
+fn worst_case_at_zero_frequency_through_a_hidden_integrator() {
+    let path = model("tune_axis.chain");
+    let v = json(&[
+        "robust",
+        path.to_str().unwrap(),
+        "--requirement",
+        "gamma1",
+        "--no-stability",
+        "--no-upper",
+        "--json",
+    ]);
+    let r = &v["requirements"][0];
+    let expected = 1000.0 / (1.0 + 0.5 * 1.6);
+    assert!(
+        (f(&r["lower"]) - expected).abs() < 1e-6 * expected,
+        "{r} vs {expected}"
+    );
+    assert!((f(&r["worst"]["k"]) - 1.6).abs() < 1e-9, "{r}");
+    assert!(f(&r["omega"]).abs() < 1e-6, "{r}");
+}
+
 #[test]
 fn text_output_and_errors() {
     let path = model("two_mass.chain");

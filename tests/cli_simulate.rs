@@ -122,7 +122,20 @@ fn fireball_short_run_reports_finite_metrics_and_is_reproducible() {
         .iter()
         .map(|p| p.as_str().unwrap().to_string())
         .collect();
-    assert_eq!(files.len(), 4, "{files:?}");
+    // LOS error, gondola angles, and the PSD of each gondola angle: SVG and PNG each.
+    assert_eq!(files.len(), 10, "{files:?}");
+    for stem in [
+        "los_error",
+        "gondola_angles",
+        "gondola_psd1",
+        "gondola_psd2",
+        "gondola_psd3",
+    ] {
+        assert!(
+            files.iter().any(|f| f.ends_with(&format!("{stem}.svg"))),
+            "{stem}: {files:?}"
+        );
+    }
     for f in &files {
         assert!(std::fs::metadata(f).is_ok_and(|m| m.len() > 0), "{f}");
     }

@@ -100,7 +100,20 @@ impl<'a> DeltaGain<'a> {
                 gradient: vec![0.0; k],
             });
         }
-        let gradient = self.gradient_at(delta, omega)?;
+        let gradient = match self.gradient_at(delta, omega) {
+            // `M` has a pole at jω that `F_u(M, Δ(δ))` does not (a mode hidden at every δ,
+            // e.g. an extra s = 0 state of a parameter-dependent block, where the peak is at
+            // ω = 0): the gain is continuous in ω, so the gradient is that of a frequency
+            // next to it; where `M` is singular there too, no direction (the ascent stops).
+            Err(RobustError::Lti(crate::LtiError::Singular { .. })) => {
+                let near = omega + 1e-6 * omega.abs().max(1.0);
+                match self.gradient_at(delta, near) {
+                    Err(RobustError::Lti(crate::LtiError::Singular { .. })) => vec![0.0; k],
+                    other => other?,
+                }
+            }
+            other => other?,
+        };
         Ok(GainAtDelta {
             value,
             omega,
