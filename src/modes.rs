@@ -5,6 +5,12 @@
 //! `--json` prints `{"modes": [{"omega": .., "zeta": .., "kind": "..", "re": .., "im": ..}]}`,
 //! one entry per complex pair (Im λ ≥ 0) and per real eigenvalue, sorted by `omega`; `kind` is
 //! `pendulum about x`, `pendulum about y`, `torsion`, `heave` or `rigid-body`.
+//!
+//! `--closed-loop`: the poles of the model's closed loop (the pointing system, its
+//! controllers and weights included, `skychain analyze`'s loop before any reduction) at the
+//! nominal point or with `--set` values of its uncertain parameters, in the same form; `kind`
+//! is then `oscillatory` (a complex pair, Im λ > 1e-6 |λ|), `real`, `integrator` (|λ| ≤ 1e-9
+//! max |λ|, ζ reported 0) or `unstable` (Re λ > 1e-9 max |λ|). JSON adds `"closed_loop": true`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -25,7 +31,8 @@ pub struct ModesArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// The modes of the file's closed loop (needs the pointing loop of a later version).
+    /// The poles of the file's closed loop (controllers, pointing system and weights
+    /// included) instead of the open-loop chain's modes.
     #[arg(long)]
     pub closed_loop: bool,
 }
@@ -41,7 +48,7 @@ struct ModeReport {
 
 pub fn run(args: &ModesArgs) -> Result<ExitCode, String> {
     if args.closed_loop {
-        return Err("--closed-loop: this version lowers the chain's mechanics only; the closed loop comes with the pointing system".into());
+        return closed_loop(args);
     }
     let out = model::check(&args.file)?;
     let mech = model::mechanics(&out, &args.file)?;
@@ -77,6 +84,93 @@ pub fn run(args: &ModesArgs) -> Result<ExitCode, String> {
             "-".into()
         };
         println!("{:>4}  {:>12.6}  {:>10}  {}", i + 1, m.omega, zeta, m.kind);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The closed loop's poles at the nominal point (or with `--set` parameter values).
+fn closed_loop(args: &ModesArgs) -> Result<ExitCode, String> {
+    let plant = crate::analyze::load_plant(&args.file)?;
+    let closed = plant.closed_loop().map_err(|e| e.to_string())?;
+    let params = closed.parameters();
+    let mut delta = vec![0.0; params.len()];
+    for (name, value) in &args.set {
+        let Some(i) = params.iter().position(|p| &p.name == name) else {
+            return Err(format!(
+                "--set {name}: not an uncertain parameter of the closed loop (it has: {})",
+                params
+                    .iter()
+                    .map(|p| p.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        };
+        let p = &params[i];
+        if !(p.lower..=p.upper).contains(value) {
+            return Err(format!(
+                "--set {name}={value}: outside its range [{}, {}]",
+                p.lower, p.upper
+            ));
+        }
+        delta[i] = p.to_delta(*value);
+    }
+    let sys = closed.at_delta(&delta).map_err(|e| e.to_string())?;
+    let poles = skychain_runtime::analysis::poles(&sys).map_err(|e| e.to_string())?;
+    let scale = poles.iter().map(|p| p.norm()).fold(0.0, f64::max);
+    let mut reports: Vec<ModeReport> = poles
+        .iter()
+        .filter(|p| p.im >= 0.0)
+        .map(|p| {
+            let omega = p.norm();
+            let kind = if p.re > 1e-9 * scale {
+                "unstable"
+            } else if omega <= 1e-9 * scale {
+                "integrator"
+            } else if p.im > 1e-6 * omega {
+                "oscillatory"
+            } else {
+                "real"
+            };
+            ModeReport {
+                omega,
+                zeta: if kind == "integrator" {
+                    0.0
+                } else {
+                    -p.re / omega
+                },
+                kind,
+                re: p.re,
+                im: p.im,
+            }
+        })
+        .collect();
+    reports.sort_by(|a, b| a.omega.total_cmp(&b.omega));
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({ "modes": reports, "closed_loop": true })
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!(
+        "{}: closed loop, {} states, {} modes",
+        args.file.display(),
+        sys.nstates(),
+        reports.len()
+    );
+    println!("   #   omega rad/s        zeta  kind");
+    for (i, m) in reports.iter().enumerate() {
+        println!(
+            "{:>4}  {:>12.6}  {:>10}  {}",
+            i + 1,
+            m.omega,
+            if m.kind == "integrator" {
+                "-".into()
+            } else {
+                format!("{:.5}", m.zeta)
+            },
+            m.kind
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

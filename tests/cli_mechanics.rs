@@ -1,5 +1,6 @@
 //! End-to-end tests of `skychain modes` and `skychain lft` on the models: the published
-//! FIREBall pendulum modes, and the LFT's repetition counts pinned by a snapshot
+//! FIREBall pendulum modes, the closed-loop poles of tune_axis against its characteristic
+//! polynomial, and the LFT's repetition counts pinned by a snapshot
 //! (`tests/snapshots/fireball.lft.txt`; `UPDATE_EXPECT=1` rewrites it after a reviewed change).
 
 use std::path::Path;
@@ -54,6 +55,83 @@ fn fireball_modes_hit_the_published_frequencies() {
         .as_f64()
         .unwrap();
     assert!((third / 2.3808 - 1.0).abs() < 1e-3, "{third}");
+}
+
+/// tune_axis with k = 1.6 (c = 0.4, τ = 50 ms): the loop `u = K (r − F G u)` has the
+/// characteristic polynomial `(s² + c s + 1)(τ s + 1)(s² + 8 s + 2) + k (1.5 s² + 3 s + 1)`;
+/// the weight W1 adds its pole −3e-4 and the LFT one integrator hidden from every channel.
+#[test]
+fn closed_loop_poles_are_the_roots_of_the_characteristic_polynomial() {
+    let out = skychain(&[
+        "modes",
+        "tests/models/run/tune_axis.chain",
+        "--closed-loop",
+        "--set",
+        "k=1.6",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["closed_loop"], true);
+    let (k, c, tau) = (1.6, 0.4, 0.05);
+    // Ascending coefficients of the product and the sum.
+    let mul = |a: &[f64], b: &[f64]| {
+        let mut r = vec![0.0; a.len() + b.len() - 1];
+        for (i, x) in a.iter().enumerate() {
+            for (j, y) in b.iter().enumerate() {
+                r[i + j] += x * y;
+            }
+        }
+        r
+    };
+    let mut p = mul(&mul(&[1.0, c, 1.0], &[1.0, tau]), &[2.0, 8.0, 1.0]);
+    for (i, x) in [1.0, 3.0, 1.5].iter().enumerate() {
+        p[i] += k * x;
+    }
+    let eval = |re: f64, im: f64| {
+        // Horner in complex arithmetic, and the scale Σ |p_i| |λ|^i.
+        let (mut a, mut b, mut scale) = (0.0f64, 0.0f64, 0.0f64);
+        let r = (re * re + im * im).sqrt();
+        for (i, &ci) in p.iter().enumerate().rev() {
+            (a, b) = (a * re - b * im + ci, a * im + b * re);
+            scale += ci.abs() * r.powi(i as i32);
+        }
+        (a * a + b * b).sqrt() / scale
+    };
+    let modes = v["modes"].as_array().unwrap();
+    let mut roots = 0;
+    let mut kinds = Vec::new();
+    for m in modes {
+        let (re, im) = (m["re"].as_f64().unwrap(), m["im"].as_f64().unwrap());
+        let kind = m["kind"].as_str().unwrap();
+        kinds.push(kind.to_string());
+        if kind == "integrator" || (re + 3e-4).abs() < 1e-9 {
+            continue;
+        }
+        assert!(eval(re, im) < 1e-10, "{m} is not a root");
+        roots += if im > 0.0 { 2 } else { 1 };
+    }
+    assert_eq!(roots, 5, "{v}");
+    assert_eq!(
+        kinds.iter().filter(|k| *k == "integrator").count(),
+        1,
+        "{kinds:?}"
+    );
+    assert!(kinds.iter().all(|k| k != "unstable"), "{kinds:?}");
+    // A value outside the parameter's range is refused.
+    let out = skychain(&[
+        "modes",
+        "tests/models/run/tune_axis.chain",
+        "--closed-loop",
+        "--set",
+        "k=9",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("outside its range"));
 }
 
 #[test]
