@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 mod analyze;
 mod check;
 mod emit;
+mod export;
 mod fit;
 mod fmt;
 mod lft;
@@ -44,6 +45,9 @@ enum Command {
     Modes(modes::ModesArgs),
     /// The uncertain model as an LFT: Δ blocks with their repetitions.
     Lft(lft::LftArgs),
+    /// The uncertain model (M, Δ blocks), nominal plant or closed loop as a MATLAB `.mat`,
+    /// numpy `.npz` or JSON file, to cross-check in MATLAB, numpy or scipy.
+    Export(export::ExportArgs),
     /// The generated Rust module of a model (what `cargo build` compiles), on stdout.
     Emit(emit::EmitArgs),
     /// Closed-loop stability and requirement gains γ of the model's controller, at nominal
@@ -73,6 +77,7 @@ fn main() -> ExitCode {
         Command::Modes(args) => modes::run(&args),
         Command::Lft(args) => lft::run(&args),
         Command::Emit(args) => emit::run(&args),
+        Command::Export(args) => export::run(&args),
         Command::Analyze(args) => analyze::run(&args),
         Command::Tune(args) => tune::run(&args),
         Command::Robust(args) => robust::run(&args),
