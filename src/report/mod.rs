@@ -5,7 +5,8 @@
 //! This module owns the study's plan and its execution. Each step is one of the documented
 //! commands run as a child process of this executable with `--json` — `modes`, `lft`,
 //! `analyze` (nominal and seeded samples, σ plots), `robust` (worst-case lower bounds, and
-//! with `--upper` the certified upper bounds), `simulate` (LOS error, RPE/APE, gondola PSD),
+//! with `--upper` the certified upper bounds, with `--stability` the robust stability
+//! margin), `simulate` (LOS error, RPE/APE, gondola PSD),
 //! `tune` (its tuned model written to `DIR/tuned.chain`), then `analyze`, `robust` and
 //! `simulate` again on the tuned model — so that every number of the report is what the
 //! command printed, its JSON is kept in `DIR/data/STEP.json`, and the report's last section
@@ -56,6 +57,9 @@ pub struct ReportArgs {
     /// large models: minutes per requirement).
     #[arg(long)]
     upper: bool,
+    /// Also compute the robust stability margin (`robstab`; slow on large models).
+    #[arg(long)]
+    stability: bool,
     /// Skip the worst-case (robust) analyses.
     #[arg(long)]
     no_robust: bool,
@@ -305,6 +309,9 @@ pub fn run(args: &ReportArgs) -> Result<ExitCode, String> {
             ];
             if !args.upper {
                 a.push("--no-upper".into());
+            }
+            if !args.stability {
+                a.push("--no-stability".into());
             }
             a.push("--json".into());
             runner.step(label[1], a)
