@@ -78,7 +78,8 @@ pub fn run(args: &ModesArgs) -> Result<ExitCode, String> {
     );
     println!("   #   omega rad/s        zeta  kind");
     for (i, m) in reports.iter().enumerate() {
-        let zeta = if m.omega > 0.0 {
+        // A rigid-body mode's λ is zero up to rounding: its ζ is noise, not a damping.
+        let zeta = if m.omega > 0.0 && m.kind != "rigid-body" {
             format!("{:.5}", m.zeta)
         } else {
             "-".into()

@@ -74,6 +74,25 @@ fn escape(text: &str) -> String {
     s
 }
 
+/// `text` escaped, with its `code spans` (Markdown backticks) as `<code>` elements.
+fn inline_code(text: &str) -> String {
+    let parts: Vec<&str> = text.split('`').collect();
+    if parts.len().is_multiple_of(2) {
+        return escape(text); // an unpaired backtick: plain text
+    }
+    let mut s = String::with_capacity(text.len() + 16);
+    for (i, part) in parts.iter().enumerate() {
+        if i % 2 == 1 {
+            s.push_str("<code>");
+            s.push_str(&escape(part));
+            s.push_str("</code>");
+        } else {
+            s.push_str(&escape(part));
+        }
+    }
+    s
+}
+
 /// The SVG file `dir/path` as an inline element scaled to the page width, or an error
 /// paragraph naming the file when it cannot be read.
 fn inline_svg(dir: &Path, path: &str) -> String {
@@ -125,7 +144,7 @@ th,td{border:1px solid #ccc;padding:.25em .6em;text-align:right}\
 th{background:#f0f0f0}td:first-child,th:first-child{text-align:left}\
 figure{margin:1.5em 0}figcaption{font-size:.9em;color:#555;text-align:center}\
 pre{background:#f6f6f6;padding:.8em;overflow-x:auto;font-size:.85em}\
-.missing{color:#a00}";
+.missing{color:#a00}code{background:#f3f3f3;padding:0 .2em;font-size:.92em}";
 
 /// One HTML5 page; `dir` is where the figures' relative paths start.
 pub fn html(title: &str, blocks: &[Block], dir: &Path) -> String {
@@ -143,7 +162,7 @@ pub fn html(title: &str, blocks: &[Block], dir: &Path) -> String {
                 let _ = writeln!(out, "<h{level}>{}</h{level}>", escape(text));
             }
             Block::Para(text) => {
-                let _ = writeln!(out, "<p>{}</p>", escape(text));
+                let _ = writeln!(out, "<p>{}</p>", inline_code(text));
             }
             Block::Table(head, rows) => {
                 out.push_str("<table>\n<thead><tr>");
@@ -192,12 +211,14 @@ mod tests {
         .unwrap();
         let blocks = vec![
             Block::Heading(1, "a < b & c".into()),
+            Block::Para("run `x < y` now".into()),
             Block::Table(vec!["x".into()], vec![vec!["1 | 2".into()]]),
             Block::Figure("f.svg".into(), "caption".into()),
             Block::Figure("missing.svg".into(), "gone".into()),
         ];
         let page = html("t", &blocks, &dir);
         assert!(page.contains("<h1>a &lt; b &amp; c</h1>"));
+        assert!(page.contains("<p>run <code>x &lt; y</code> now</p>"));
         assert!(page.contains(
             "<svg viewBox=\"0 0 960 600\" xmlns=\"http://www.w3.org/2000/svg\" role=\"img\" style=\"width:100%;height:auto\">"
         ));

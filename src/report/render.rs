@@ -264,10 +264,18 @@ fn modes(o: &Outcome) -> Vec<Block> {
                 .enumerate()
                 .map(|(i, m)| {
                     let omega = m.get("omega").and_then(Value::as_f64).unwrap_or(f64::NAN);
-                    let oscillating = omega > 0.0;
+                    let kind = m.get("kind").and_then(Value::as_str).unwrap_or("");
+                    // A rigid-body λ is zero up to rounding: no frequency, period or ζ; a
+                    // real λ (overdamped) has a ζ but no period.
+                    let rigid = kind == "rigid-body";
+                    let oscillating = !rigid
+                        && omega > 0.0
+                        && m.get("im")
+                            .and_then(Value::as_f64)
+                            .is_some_and(|im| im > 0.0);
                     vec![
                         (i + 1).to_string(),
-                        sig(omega, 5),
+                        if rigid { "0".into() } else { sig(omega, 5) },
                         if oscillating {
                             sig(omega / std::f64::consts::TAU, 4)
                         } else {
@@ -278,15 +286,12 @@ fn modes(o: &Outcome) -> Vec<Block> {
                         } else {
                             "—".into()
                         },
-                        if oscillating {
-                            num(m.get("zeta"), 4)
-                        } else {
+                        if rigid {
                             "—".into()
+                        } else {
+                            num(m.get("zeta"), 4)
                         },
-                        m.get("kind")
-                            .and_then(Value::as_str)
-                            .unwrap_or("")
-                            .to_string(),
+                        kind.to_string(),
                     ]
                 })
                 .collect()
@@ -294,7 +299,7 @@ fn modes(o: &Outcome) -> Vec<Block> {
         .unwrap_or_default();
     vec![
         Block::Para(format!(
-            "Eigenvalues λ of the linearised chain at the nominal parameters (`skychain modes`): natural frequency ω = |λ|, damping ratio ζ = −Re λ/|λ|; {} modes.",
+            "Eigenvalues λ of the linearised chain at the nominal parameters (`skychain modes`): natural frequency ω = |λ|, damping ratio ζ = −Re λ/|λ| (the period is that of an oscillating mode; ζ = 1 is an overdamped, real one); {} modes.",
             rows.len()
         )),
         Block::Table(
