@@ -97,3 +97,25 @@ fn fireball_lft_snapshot() {
         "{v}"
     );
 }
+
+#[test]
+fn lft_of_a_model_without_a_chain_is_an_empty_summary() {
+    // Transfer functions only: no bodies, so no mechanical states and no Δ channel.
+    let out = skychain(&["lft", "tests/models/run/single_axis.chain"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("no flight chain"), "{text}");
+    assert!(text.contains("states:  0\n"), "{text}");
+    assert!(
+        text.contains("Δ blocks (0 channels; naive realisation 0)"),
+        "{text}"
+    );
+    assert!(text.contains("tau_el"), "{text}");
+    let out = skychain(&["lft", "tests/models/run/single_axis.chain", "--json"]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["states"], 0);
+    assert_eq!(v["total"], 0);
+    assert_eq!(v["chain"], false);
+}

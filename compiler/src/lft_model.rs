@@ -41,7 +41,7 @@ pub struct LftModel {
 }
 
 /// A matrix of rationals: its polynomial entries realised together, the others entry by entry.
-fn realize_rational_matrix(rows: &[Vec<Rational>]) -> Result<Lfr, LfrError> {
+pub(crate) fn realize_rational_matrix(rows: &[Vec<Rational>]) -> Result<Lfr, LfrError> {
     let (r, c) = (rows.len(), rows.first().map_or(0, Vec::len));
     let poly: Vec<Vec<Poly>> = rows
         .iter()
@@ -174,8 +174,22 @@ pub fn realize(
     };
     let s = top.vcat(&accel)?.vcat(&outputs)?.reduce(REDUCE_TOL);
 
-    // Naive count: every entry on its own.
-    let mut naive = vec![0; parameters.len()];
+    let naive = naive_repetitions(model, parameters.len())?;
+    let kept_names: Vec<String> = keep.iter().map(|&j| model.coordinates[j].clone()).collect();
+    let system = to_uncertain_system(&s, parameters, &kept_names, &model.inputs, &model.outputs)?;
+    Ok(LftModel {
+        system,
+        naive_repetitions: naive,
+    })
+}
+
+/// Repetitions of each of `nparams` parameters in a naive realisation of the model: every
+/// entry of `M`, `C`, `K`, `B`, `Cq`, `Cv` realised on its own.
+pub fn naive_repetitions(
+    model: &SecondOrderModel<Rational>,
+    nparams: usize,
+) -> Result<Vec<usize>, RealizationError> {
+    let mut naive = vec![0; nparams];
     for mat in [
         &model.mass,
         &model.damping,
@@ -192,7 +206,21 @@ pub fn realize(
             }
         }
     }
+    Ok(naive)
+}
 
+/// The realised constant LFR `s` of `[ẋ; y]` in `[x; u]` (`x = [q; q̇]` over the coordinates
+/// `kept`) as the interconnection `F_u(M(s), Δ)` with the Δ channels first, named
+/// `w.PARAM.k` / `z.PARAM.k`, then the inputs and outputs, states `q` then `d(q)`.
+pub(crate) fn to_uncertain_system(
+    s: &Lfr,
+    parameters: Vec<UncertainParameter>,
+    kept: &[String],
+    inputs: &[String],
+    outputs: &[String],
+) -> Result<UncertainSystem, RealizationError> {
+    let nk = kept.len();
+    let (m, p) = (inputs.len(), outputs.len());
     let (a, b, c, d) = s.matrices();
     let q = s.channels().len();
     let nx = 2 * nk;
@@ -223,26 +251,18 @@ pub fn realize(
             })
             .collect()
     };
-    let kept_names: Vec<&String> = keep.iter().map(|&j| &model.coordinates[j]).collect();
-    let states = kept_names
+    let states = kept
         .iter()
-        .map(|c| (*c).clone())
-        .chain(kept_names.iter().map(|c| format!("d({c})")));
+        .cloned()
+        .chain(kept.iter().map(|c| format!("d({c})")));
     let interconnection = StateSpace::new(am, bm, cm, dm)?
-        .with_inputs(
-            channel_names("w")
-                .into_iter()
-                .chain(model.inputs.iter().cloned()),
-        )?
+        .with_inputs(channel_names("w").into_iter().chain(inputs.iter().cloned()))?
         .with_outputs(
             channel_names("z")
                 .into_iter()
-                .chain(model.outputs.iter().cloned()),
+                .chain(outputs.iter().cloned()),
         )?
         .with_states(states)?;
     let system = UncertainSystem::new(interconnection, parameters, s.channels().to_vec())?;
-    Ok(LftModel {
-        system,
-        naive_repetitions: naive,
-    })
+    Ok(system)
 }

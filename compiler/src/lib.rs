@@ -13,6 +13,9 @@
 //! - [`mechanics`]: the flight chain (rigid bodies, bi-filar suspensions, revolute joints)
 //!   linearised about its equilibrium into `M q̈ + C q̇ + K q = B u`, generic over plain
 //!   numbers (the direct numeric model) and exact rational functions of δ.
+//! - [`twoport`]: the same uncertain model assembled the paper's way: one LFR per element
+//!   (inverse-dynamics bodies, joints, bi-filars), interconnected by wrench and motion
+//!   signals, then the acceleration channels inverted and integrated.
 //! - [`codegen`]: a checked model as a Rust module (typed parameters, the constant LFT, a
 //!   straight-line plant), and the build-script API that compiles `models/*.chain`.
 
@@ -22,3 +25,4 @@ pub mod lft_model;
 pub mod lower;
 pub mod mechanics;
 pub mod symbolic;
+pub mod twoport;

@@ -149,6 +149,15 @@ fn messages(d: &[Diagnostic]) -> String {
 }
 
 impl Mechanics<'_> {
+    /// The chain itself, exact in δ (what [`crate::twoport`] assembles element by element).
+    pub fn chain(&self) -> Result<crate::mechanics::chain::Chain<Rational>, Vec<Diagnostic>> {
+        let ctx = Symbolic {
+            params: &self.parameters,
+            tunables: &[],
+        };
+        build(self.module, &ctx).map(|(chain, _)| chain)
+    }
+
     /// The kinematics of each gimbal, exact in δ (declaration order).
     pub fn gimbals(&self) -> Result<Vec<gimbal::GimbalKinematics<Rational>>, Vec<Diagnostic>> {
         let ctx = Symbolic {

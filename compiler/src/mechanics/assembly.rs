@@ -144,7 +144,7 @@ fn zeros<S: Scalar>(r: usize, c: usize) -> Vec<Vec<S>> {
 }
 
 /// Parent joint of each element (`None` for the root), with the topology checks.
-fn parents<S: Scalar>(chain: &Chain<S>) -> Result<Vec<Option<usize>>, AssemblyError> {
+pub(crate) fn parents<S: Scalar>(chain: &Chain<S>) -> Result<Vec<Option<usize>>, AssemblyError> {
     let n = chain.elements.len();
     if n == 0 {
         return Err(AssemblyError::Empty);
@@ -219,7 +219,10 @@ fn parents<S: Scalar>(chain: &Chain<S>) -> Result<Vec<Option<usize>>, AssemblyEr
 }
 
 /// Elements in an order where every parent comes before its children.
-fn topological_order<S: Scalar>(chain: &Chain<S>, parent: &[Option<usize>]) -> Vec<usize> {
+pub(crate) fn topological_order<S: Scalar>(
+    chain: &Chain<S>,
+    parent: &[Option<usize>],
+) -> Vec<usize> {
     let depth = |mut e: usize| {
         let mut d = 0;
         while let Some(j) = parent[e] {
@@ -628,7 +631,7 @@ fn invert_length<S: Scalar>(length: &S, name: &str) -> Result<S, AssemblyError> 
 
 /// For each element, the net downward force (N) carried at its top: the weight of its
 /// subtree (itself included) minus the buoyancy in it.
-fn subtree_weights<S: Scalar>(chain: &Chain<S>, parent: &[Option<usize>]) -> Vec<S> {
+pub(crate) fn subtree_weights<S: Scalar>(chain: &Chain<S>, parent: &[Option<usize>]) -> Vec<S> {
     let own: Vec<S> = chain
         .elements
         .iter()
