@@ -60,6 +60,11 @@ pub struct TuneArgs {
     /// Maximum rounds of the active-scenario loop.
     #[arg(long, default_value_t = 10)]
     max_rounds: usize,
+    /// Stop each optimiser run after about this many iterations (stabilisation and descents
+    /// together; default: until converged): a short tune that improves a design without
+    /// converging.
+    #[arg(long)]
+    max_iterations: Option<usize>,
     /// Write the tuned model here (the source with the tuned values).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -346,6 +351,7 @@ pub fn run(args: &TuneArgs) -> Result<ExitCode, String> {
         tune: TuneOptions {
             seed: args.seed,
             restarts: args.restarts.max(1),
+            iteration_budget: args.max_iterations.map(|n| n.max(1)),
             ..TuneOptions::default()
         },
         max_rounds: args.max_rounds.max(1),

@@ -1,8 +1,9 @@
 //! Data-driven tests over `tests/models/` (workspace root):
 //! * `pass/*.chain` must check without errors; the IR dump must equal `pass/NAME.ir`;
 //! * `fail/*.chain` must fail; the rendered diagnostics must equal `fail/NAME.stderr`;
-//! * every pass file, `models/fireball.chain` and `models/examples/*.chain` round-trip
-//!   through the formatter: `fmt(fmt(x)) == fmt(x)` and the syntax tree is unchanged.
+//! * every pass file, `models/fireball.chain`, `models/ldb.chain`, `models/common/*.chain` and
+//!   `models/examples/*.chain` round-trip through the formatter: `fmt(fmt(x)) == fmt(x)` and
+//!   the syntax tree is unchanged.
 //!
 //! `UPDATE_EXPECT=1 cargo test -p skychain-dsl --test models` rewrites the golden files.
 
@@ -97,9 +98,12 @@ fn fail_cases_report_their_diagnostics() {
 #[test]
 fn models_check_cleanly() {
     let loader = RootLoader(root());
-    let mut files = vec![PathBuf::from("models/fireball.chain")];
+    let mut files = vec![
+        PathBuf::from("models/fireball.chain"),
+        PathBuf::from("models/ldb.chain"),
+    ];
     files.extend(chain_files("models/examples"));
-    assert!(files.len() >= 4);
+    assert!(files.len() >= 5);
     for f in &files {
         let out = skychain_dsl::check_file(f, &loader).expect("readable");
         assert!(
@@ -135,6 +139,8 @@ fn without_spans(file: &skychain_dsl::ast::File) -> String {
 fn formatting_is_idempotent_and_keeps_the_tree() {
     let mut files = chain_files("tests/models/pass");
     files.push(PathBuf::from("models/fireball.chain"));
+    files.push(PathBuf::from("models/ldb.chain"));
+    files.extend(chain_files("models/common"));
     files.extend(chain_files("models/examples"));
     for f in &files {
         let text = std::fs::read_to_string(root().join(f)).expect("readable");
@@ -166,7 +172,11 @@ fn formatting_is_idempotent_and_keeps_the_tree() {
 
 #[test]
 fn models_are_formatted() {
-    let mut files = vec![PathBuf::from("models/fireball.chain")];
+    let mut files = vec![
+        PathBuf::from("models/fireball.chain"),
+        PathBuf::from("models/ldb.chain"),
+    ];
+    files.extend(chain_files("models/common"));
     files.extend(chain_files("models/examples"));
     for f in &files {
         let text = std::fs::read_to_string(root().join(f)).expect("readable");

@@ -27,3 +27,9 @@ macro_rules! include_model {
 pub mod fireball {
     include_model!("fireball");
 }
+
+/// A long-duration balloon: short flight train, gimballed telescope pointed by the gondola
+/// (`models/ldb.chain`).
+pub mod ldb {
+    include_model!("ldb");
+}

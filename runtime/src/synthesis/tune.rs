@@ -48,6 +48,10 @@ pub struct TuneOptions {
     pub tolerance: f64,
     /// Maximum continuation steps for hard constraints (default 20).
     pub max_continuation_steps: usize,
+    /// Total optimiser iterations of one run, stabilisation and every descent together
+    /// (`None`, the default: only the limits above). A short tune that improves a design
+    /// without converging; a run stops at the first check past its budget.
+    pub iteration_budget: Option<usize>,
 }
 
 impl Default for TuneOptions {
@@ -60,6 +64,7 @@ impl Default for TuneOptions {
             max_stabilisation_iterations: 300,
             tolerance: 1e-6,
             max_continuation_steps: 20,
+            iteration_budget: None,
         }
     }
 }
@@ -343,7 +348,7 @@ fn run(
             }
         };
         let bopts = BfgsOptions {
-            max_iter: opts.max_stabilisation_iterations,
+            max_iter: remaining(opts, 0, opts.max_stabilisation_iterations),
             tol: 0.0,
             target: Some(0.0),
             ..BfgsOptions::default()
@@ -428,7 +433,7 @@ fn run(
             break;
         }
         steps += 1;
-        if steps >= opts.max_continuation_steps {
+        if steps >= opts.max_continuation_steps || remaining(opts, iterations, usize::MAX) == 0 {
             break;
         }
         if g <= 1.0 + FEASIBILITY_TOL {
@@ -531,6 +536,12 @@ fn phi_at(
 
 /// Maximum number of BFGS / local-model cycles of one descent.
 const MAX_CYCLES: usize = 60;
+
+/// `limit`, capped by what is left of the run's iteration budget after `used` iterations.
+fn remaining(opts: &TuneOptions, used: usize, limit: usize) -> usize {
+    opts.iteration_budget
+        .map_or(limit, |b| limit.min(b.saturating_sub(used)))
+}
 /// Accepted local-model steps after which BFGS resumes (with its previous `H`).
 const LOCAL_MODEL_STEPS_PER_CYCLE: usize = 5;
 /// Maximum local-model iterations per cycle.
@@ -568,7 +579,10 @@ fn descend(
     };
     let mut delta: Option<f64> = None;
     let mut hmem: Option<Vec<f64>> = None;
-    for _ in 0..MAX_CYCLES {
+    for cycle in 0..MAX_CYCLES {
+        if cycle > 0 && remaining(opts, *iterations, usize::MAX) == 0 {
+            break;
+        }
         let (f0, g0, aux0) = phi_at(problem, s, &x, true, norms)?;
         if !f0.is_finite() {
             return Err(SynthesisError::NonConvergence {
@@ -584,7 +598,7 @@ fn descend(
             aux: aux0,
         };
         let bopts = BfgsOptions {
-            max_iter: opts.max_iterations,
+            max_iter: remaining(opts, *iterations, opts.max_iterations).max(1),
             tol: opts.tolerance,
             ..BfgsOptions::default()
         };
@@ -610,7 +624,9 @@ fn descend(
         let mut rejections = 0;
         let mut accepted = 0;
         for _ in 0..MAX_LOCAL_MODEL_ITERATIONS {
-            if accepted >= LOCAL_MODEL_STEPS_PER_CYCLE {
+            if accepted >= LOCAL_MODEL_STEPS_PER_CYCLE
+                || remaining(opts, *iterations, usize::MAX) == 0
+            {
                 break;
             }
             let (planes, c) = match problem.peak_planes(&x, &w) {
