@@ -205,15 +205,10 @@ fn short_tune_improves_the_objective() {
         "{iterations} iterations for a budget of {BUDGET}"
     );
     let text = std::fs::read_to_string(&out_path).expect("the tuned model");
-    assert!(text.contains("import \"common/pointing.chain\""), "{text}");
-    // The tuned file imports the weights relative to itself: put them beside it.
-    let common = tmp("common");
-    std::fs::create_dir_all(&common).expect("temp dir");
-    std::fs::copy(
-        root().join("models/common/pointing.chain"),
-        common.join("pointing.chain"),
-    )
-    .expect("weights copied");
+    // Written elsewhere, the tuned model imports the weights relative to itself: the import
+    // is rebased on its directory and still finds models/common/pointing.chain.
+    assert!(!text.contains("import \"common/pointing.chain\""), "{text}");
+    assert!(text.contains("common/pointing.chain\""), "{text}");
     let a = json(&["analyze", out_str, "--samples", "0", "--json"]);
     let _ = std::fs::remove_dir_all(out_path.parent().expect("temp dir"));
     assert_eq!(a["stable_nominal"], true);
