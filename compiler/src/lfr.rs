@@ -610,7 +610,7 @@ fn assemble_block_basis(
 
 /// Reciprocal 2-norm condition number `σ_min / σ_max` (1 for an empty matrix, 0 for a
 /// zero matrix).
-fn reciprocal_condition(m: MatRef<'_, f64>) -> f64 {
+pub(crate) fn reciprocal_condition(m: MatRef<'_, f64>) -> f64 {
     if m.nrows() == 0 {
         return 1.0;
     }

@@ -403,18 +403,7 @@ pub fn assemble<S: Scalar + Magnitude>(
     // Vertical forces (gravity at each CoG, buoyancy at each centre): equilibrium checks and
     // the Hessian of the potential.
     let g = &chain.gravity;
-    let mut forces: Vec<(usize, S, Vec3<S>)> = Vec::new(); // (element, upward force, point)
-    for (e, el) in chain.elements.iter().enumerate() {
-        forces.push((e, el.mass.times(g).scaled(-1.0), el.cog.clone()));
-        if let Some(b) = &el.buoyancy {
-            forces.push((e, b.force.clone(), b.centre.clone()));
-        }
-    }
-    let scale = forces
-        .iter()
-        .map(|(_, f, _)| f.magnitude())
-        .fold(0.0, f64::max)
-        .max(f64::MIN_POSITIVE);
+    let (forces, scale) = vertical_forces(chain);
     let net = forces
         .iter()
         .fold(S::constant(0.0), |acc, (_, f, _)| acc.plus(f));
@@ -631,6 +620,28 @@ fn invert_length<S: Scalar>(length: &S, name: &str) -> Result<S, AssemblyError> 
 
 /// For each element, the net downward force (N) carried at its top: the weight of its
 /// subtree (itself included) minus the buoyancy in it.
+/// The vertical forces on the chain, `(element, upward force, point)`: the weight at each
+/// CoG and the buoyancy at each centre; and the largest magnitude among them (the scale of
+/// the equilibrium checks).
+pub(crate) fn vertical_forces<S: Scalar + Magnitude>(
+    chain: &Chain<S>,
+) -> (Vec<(usize, S, Vec3<S>)>, f64) {
+    let g = &chain.gravity;
+    let mut forces: Vec<(usize, S, Vec3<S>)> = Vec::new();
+    for (e, el) in chain.elements.iter().enumerate() {
+        forces.push((e, el.mass.times(g).scaled(-1.0), el.cog.clone()));
+        if let Some(b) = &el.buoyancy {
+            forces.push((e, b.force.clone(), b.centre.clone()));
+        }
+    }
+    let scale = forces
+        .iter()
+        .map(|(_, f, _)| f.magnitude())
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE);
+    (forces, scale)
+}
+
 pub(crate) fn subtree_weights<S: Scalar>(chain: &Chain<S>, parent: &[Option<usize>]) -> Vec<S> {
     let own: Vec<S> = chain
         .elements

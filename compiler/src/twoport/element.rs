@@ -262,19 +262,7 @@ fn port_position(chain: &Chain<R>, e: usize, point: Option<usize>) -> Vec3<R> {
 /// subtree hangs balanced below its joint (no equilibrium torque at any joint, nor on a
 /// free root).
 pub(super) fn check_trim(chain: &Chain<R>, parent: &[Option<usize>]) -> Result<(), TwoPortError> {
-    let g = &chain.gravity;
-    let mut forces: Vec<(usize, R, Vec3<R>)> = Vec::new();
-    for (e, el) in chain.elements.iter().enumerate() {
-        forces.push((e, el.mass.times(g).neg(), el.cog.clone()));
-        if let Some(b) = &el.buoyancy {
-            forces.push((e, b.force.clone(), b.centre.clone()));
-        }
-    }
-    let scale = forces
-        .iter()
-        .map(|(_, f, _)| f.magnitude())
-        .fold(0.0, f64::max)
-        .max(f64::MIN_POSITIVE);
+    let (forces, scale) = crate::mechanics::assembly::vertical_forces(chain);
     let in_subtree = |mut d: usize, top: usize| loop {
         if d == top {
             return true;

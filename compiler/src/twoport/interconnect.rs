@@ -119,7 +119,7 @@ pub(super) fn invert_accelerations(
     // Column of h = [x; u] in g'.
     let hcol = |j: usize| if j < 2 * nk { j } else { j + n };
     let dra = Mat::from_fn(n, n, |i, j| d[(i, 2 * nk + j)]);
-    let rcond = reciprocal_condition(&dra);
+    let rcond = crate::lfr::reciprocal_condition(dra.as_ref());
     if rcond <= 1e-13 {
         return Err(TwoPortError::SingularMass { rcond });
     }
@@ -161,18 +161,4 @@ pub(super) fn invert_accelerations(
         }
     });
     Ok(Lfr::from_parts(gl.channels().to_vec(), a2, b2, c2, d2)?)
-}
-
-/// `σ_min / σ_max` (1 for an empty matrix, 0 for a zero one).
-fn reciprocal_condition(m: &Mat<f64>) -> f64 {
-    if m.nrows() == 0 {
-        return 1.0;
-    }
-    match m.singular_values() {
-        Ok(s) => {
-            let (hi, lo) = (s[0], s[s.len() - 1]);
-            if hi > 0.0 { lo / hi } else { 0.0 }
-        }
-        Err(_) => 0.0,
-    }
 }
