@@ -18,7 +18,9 @@
 //! `GROUP` alone: the simulation rate); repeatable. Default: the group `d` (wind) at the
 //! simulation rate and the group `n` (sensor noises) with the FIREBall rates when it has
 //! six channels — three gyrometers at 200 Hz, three optical channels at 30 Hz — and at the
-//! simulation rate otherwise. Other exogenous inputs (references) are zero. The run starts
+//! simulation rate otherwise; `--no-noise` removes them all. `--step GROUP=A[,…][@T]` adds a
+//! deterministic step on an exogenous group (references, a torque…), not part of the
+//! prediction. Other exogenous inputs are zero. The run starts
 //! from the zero state (no warm-up).
 //!
 //! **Metrics** (runtime::pointing): APE and RPE (non-overlapping windows of `--window` s)
@@ -41,7 +43,8 @@
 //! `states` (simulated), `hidden_modes`, `window_s`, `axes` (error group's name and size),
 //! `ape_arcsec` [RMS per axis], `rpe_arcsec` [RMS per axis], `ape_p997_arcsec`,
 //! `rpe_p997_arcsec`, `ape_predicted_arcsec`, `rpe_predicted_arcsec` [σ per axis; `null`
-//! when the prediction fails], `noise` [{group, rates_hz}], `out` (CSV path or `null`),
+//! when the prediction fails or there is no noise], `noise` [{group, rates_hz}], `steps_in`
+//! [{group, amplitude, t0}] (the `--step` inputs), `out` (CSV path or `null`),
 //! `seconds` (wall time), `simulation_seconds` (the time loop alone), `plots` (files).
 
 use std::io::Write;
@@ -56,7 +59,7 @@ use skychain_runtime::freqresp::FrequencyEvaluator;
 use skychain_runtime::plant::GeneralizedPlant;
 use skychain_runtime::pointing::{PointingMetrics, ape_weight, rpe_weight, variance_from_system};
 use skychain_runtime::psd::{Welch, WelchOptions};
-use skychain_runtime::sim::{NoiseChannel, Simulator, WhiteNoise, zoh};
+use skychain_runtime::sim::{NoiseChannel, Simulator, Step, WhiteNoise, zoh};
 
 use crate::analyze::load_plant;
 use crate::numfmt::sig;
@@ -78,6 +81,14 @@ pub struct SimulateArgs {
     /// Noise group and rates, `GROUP` or `GROUP=R1,R2,…` (Hz); repeatable (see the docs).
     #[arg(long = "noise")]
     noise: Vec<String>,
+    /// No stochastic input: only the deterministic ones (`--step`).
+    #[arg(long)]
+    no_noise: bool,
+    /// A step on an exogenous group, `GROUP=A@T` or `GROUP=A1,A2,…@T` (SI units, radians;
+    /// one amplitude for every channel or one per channel; `@T` the step time in s, default
+    /// 0); repeatable. Steps are not in the frequency-domain prediction (noises only).
+    #[arg(long = "step", value_name = "GROUP=A[,…][@T]")]
+    step: Vec<String>,
     /// The LOS-error output group (rad).
     #[arg(long, default_value = "e")]
     error: String,
@@ -109,6 +120,13 @@ struct NoiseReport {
 }
 
 #[derive(Serialize)]
+struct StepReport {
+    group: String,
+    amplitude: Vec<f64>,
+    t0: f64,
+}
+
+#[derive(Serialize)]
 struct Report {
     model: String,
     duration: f64,
@@ -126,6 +144,7 @@ struct Report {
     ape_predicted_arcsec: Option<Vec<f64>>,
     rpe_predicted_arcsec: Option<Vec<f64>>,
     noise: Vec<NoiseReport>,
+    steps_in: Vec<StepReport>,
     out: Option<String>,
     seconds: f64,
     simulation_seconds: f64,
@@ -151,6 +170,57 @@ fn psd_segment(steps: u64) -> usize {
     let quarter = (steps / 4).max(256);
     let pow = 63 - quarter.leading_zeros();
     1usize << pow.clamp(8, 16)
+}
+
+/// A parsed `--step GROUP=A[,…][@T]`.
+struct StepInput {
+    group: String,
+    start: usize,
+    amplitude: Vec<f64>,
+    t0: f64,
+}
+
+fn step_spec(plant: &GeneralizedPlant, spec: &str) -> Result<StepInput, String> {
+    let (name, rest) = spec
+        .split_once('=')
+        .ok_or_else(|| format!("--step {spec}: expected GROUP=A[,A2,…][@T]"))?;
+    let name = name.trim();
+    let g = plant.exogenous_group(name).ok_or_else(|| {
+        let names: Vec<&str> = plant.exogenous.iter().map(|g| g.name.as_str()).collect();
+        format!(
+            "--step {spec}: no exogenous group `{name}` (the model has: {})",
+            names.join(", ")
+        )
+    })?;
+    let (amps, t0) = match rest.split_once('@') {
+        Some((a, t)) => (a, t.trim()),
+        None => (rest, "0"),
+    };
+    let number = |x: &str| {
+        x.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("--step {spec}: `{}` is not a finite number", x.trim()))
+    };
+    let t0 = number(t0)?;
+    let v: Vec<f64> = amps.split(',').map(number).collect::<Result<_, _>>()?;
+    let amplitude = match v.len() {
+        1 => vec![v[0]; g.len],
+        n if n == g.len => v,
+        n => {
+            return Err(format!(
+                "--step {spec}: {n} amplitudes for the {} channels of `{name}`",
+                g.len
+            ));
+        }
+    };
+    Ok(StepInput {
+        group: name.to_string(),
+        start: g.start,
+        amplitude,
+        t0,
+    })
 }
 
 /// The noise groups and per-channel rates (Hz), from `--noise` or the default.
@@ -254,7 +324,19 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
     let naxes = err_group.len;
     let nang = ang_group.map_or(0, |g| g.len);
     let ang_start = ang_group.map_or(0, |g| g.start);
-    let noise = noise_spec(&plant, &args.noise, args.rate)?;
+    let noise = if args.no_noise {
+        Vec::new()
+    } else {
+        noise_spec(&plant, &args.noise, args.rate)?
+    };
+    let step_inputs = args
+        .step
+        .iter()
+        .map(|spec| step_spec(&plant, spec))
+        .collect::<Result<Vec<_>, _>>()?;
+    if noise.is_empty() && step_inputs.is_empty() {
+        return Err("--no-noise without --step: the run has no input".into());
+    }
 
     let closed = plant.closed_loop().map_err(|e| e.to_string())?;
     let nominal = closed
@@ -271,6 +353,11 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
             channels.push(NoiseChannel::from_intensity(1.0, r));
         }
     }
+    // Noise channels first (the prediction's inputs), then the steps'.
+    let nnoise = inputs.len();
+    for st in &step_inputs {
+        inputs.extend(st.start..st.start + st.amplitude.len());
+    }
     let outputs: Vec<usize> = (err_group.start..err_group.start + naxes)
         .chain(ang_start..ang_start + nang)
         .collect();
@@ -282,15 +369,16 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
     let disc = zoh(&sub, ts).map_err(|e| e.to_string())?;
 
     // Frequency-domain prediction on the error outputs (unit-intensity white inputs).
+    let noise_inputs: Vec<usize> = (0..nnoise).collect();
     let err_sys = sub
-        .select(
-            &(0..inputs.len()).collect::<Vec<_>>(),
-            &(0..naxes).collect::<Vec<_>>(),
-        )
+        .select(&noise_inputs, &(0..naxes).collect::<Vec<_>>())
         .map_err(|e| e.to_string())?;
-    let ones = vec![1.0; inputs.len()];
+    let ones = vec![1.0; nnoise];
     let scales = [1.0 / args.window, args.rate];
     let predict = |w: &(dyn Fn(f64) -> f64 + Sync)| {
+        if nnoise == 0 {
+            return None;
+        }
         variance_from_system(&err_sys, &ones, w, &scales, 1e-6)
             .ok()
             .map(|v| v.iter().map(|s| s.max(0.0).sqrt() * ARCSEC).collect())
@@ -301,13 +389,29 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
 
     // The run.
     let steps = (args.duration * args.rate).round().max(1.0) as u64;
-    let mut sim = Simulator::new(&disc)
-        .map_err(|e| e.to_string())?
-        .with_source(
-            &(0..inputs.len()).collect::<Vec<_>>(),
-            WhiteNoise::new(args.seed, &channels).map_err(|e| e.to_string())?,
-        )
-        .map_err(|e| e.to_string())?;
+    let mut sim = Simulator::new(&disc).map_err(|e| e.to_string())?;
+    if nnoise > 0 {
+        sim = sim
+            .with_source(
+                &noise_inputs,
+                WhiteNoise::new(args.seed, &channels).map_err(|e| e.to_string())?,
+            )
+            .map_err(|e| e.to_string())?;
+    }
+    let mut next = nnoise;
+    for st in &step_inputs {
+        let idx: Vec<usize> = (next..next + st.amplitude.len()).collect();
+        next += idx.len();
+        sim = sim
+            .with_source(
+                &idx,
+                Step {
+                    amplitude: st.amplitude.clone(),
+                    t0: st.t0,
+                },
+            )
+            .map_err(|e| e.to_string())?;
+    }
     let mut metrics =
         PointingMetrics::new(naxes, ts, args.window, ARCSEC).map_err(|e| e.to_string())?;
     let mut csv = match &args.out {
@@ -419,10 +523,7 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
         }
         // The gondola angles' PSD: the run's (Welch) beside the model's.
         let ang_sys = sub
-            .select(
-                &(0..inputs.len()).collect::<Vec<_>>(),
-                &(naxes..naxes + nang).collect::<Vec<_>>(),
-            )
+            .select(&noise_inputs, &(naxes..naxes + nang).collect::<Vec<_>>())
             .map_err(|e| e.to_string())?;
         let eval = FrequencyEvaluator::new(&ang_sys).map_err(|e| e.to_string())?;
         for (i, w) in welch.iter().enumerate() {
@@ -488,6 +589,14 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
         noise: noise
             .into_iter()
             .map(|(group, rates_hz)| NoiseReport { group, rates_hz })
+            .collect(),
+        steps_in: step_inputs
+            .into_iter()
+            .map(|st| StepReport {
+                group: st.group,
+                amplitude: st.amplitude,
+                t0: st.t0,
+            })
             .collect(),
         out: args.out.as_ref().map(|p| p.display().to_string()),
         seconds: start.elapsed().as_secs_f64(),

@@ -176,3 +176,55 @@ fn errors_are_reported() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("2 rates for the 6 channels"));
 }
+
+/// A deterministic step, no noise: tune_axis' error `e = r − y` under a unit step of `r`
+/// starts at 1 (G is strictly proper) and settles at `S(0) = 1/(1 + k K(0)) = 1/(1 + 2·0.5)
+/// = 0.5` rad (the slowest closed-loop pole is −0.31 rad/s: 60 s is 18 time constants).
+#[test]
+fn a_step_reaches_the_closed_form_steady_state() {
+    let csv = tmp("step.csv");
+    let v = json(&skychain(&[
+        "simulate",
+        "tests/models/run/tune_axis.chain",
+        "--duration",
+        "60",
+        "--no-noise",
+        "--step",
+        "r=1@0",
+        "--out",
+        csv.to_str().unwrap(),
+        "--json",
+    ]));
+    assert_eq!(v["noise"], serde_json::json!([]));
+    assert_eq!(v["steps_in"][0]["group"], "r");
+    assert!(
+        v["rpe_predicted_arcsec"].is_null(),
+        "no noise, no prediction: {v}"
+    );
+    let text = std::fs::read_to_string(&csv).expect("CSV written");
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let arcsec = 180.0 * 3600.0 / std::f64::consts::PI;
+    let (first, last) = (rows[0][1] / arcsec, rows[rows.len() - 1][1] / arcsec);
+    assert!((first - 1.0).abs() < 1e-9, "e(0) = {first}");
+    assert!((last - 0.5).abs() < 1e-6, "e(60 s) = {last}");
+    // Bad steps are messages.
+    for bad in ["r", "q=1", "r=1,2", "r=x@0"] {
+        let out = skychain(&[
+            "simulate",
+            "tests/models/run/tune_axis.chain",
+            "--duration",
+            "1",
+            "--step",
+            bad,
+        ]);
+        assert!(!out.status.success(), "--step {bad}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("--step"),
+            "--step {bad}"
+        );
+    }
+}
