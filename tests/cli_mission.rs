@@ -237,3 +237,27 @@ fn simulate_gives_a_finite_rpe() {
         assert!(r.is_finite() && *r > 0.0 && a.is_finite(), "{v}");
     }
 }
+
+/// The worst-case search of `robust` on the mission (lower bounds; the certified upper
+/// bound and the stability margin are the slow parts on a model of this size): each
+/// worst case is at least the nominal γ, and finite.
+#[test]
+fn robust_finds_worst_cases_above_the_nominal() {
+    let v = json(&["robust", MODEL, "--no-upper", "--no-stability", "--json"]);
+    let reqs = v["requirements"].as_array().expect("requirements");
+    assert_eq!(reqs.len(), 3, "{v}");
+    for (r, nominal) in reqs.iter().zip(NOMINAL) {
+        let lower = r["lower"].as_f64().expect("a finite lower bound");
+        assert!(
+            lower.is_finite() && lower >= nominal * (1.0 - 1e-6),
+            "{r} vs nominal {nominal}"
+        );
+        let worst = r["worst"].as_object().expect("the worst parameters");
+        assert!(
+            ["ballast_mass", "theta_el", "tau_el"]
+                .iter()
+                .all(|p| worst.contains_key(*p)),
+            "{r}"
+        );
+    }
+}
