@@ -7,10 +7,9 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use skychain_compiler::lft_model::realize;
 use skychain_compiler::mechanics::assembly::assemble;
-use skychain_compiler::symbolic::{ParamMap, Rational};
 
 mod common;
-use common::{UNCERTAIN, fireball, numeric_plant, parameters, reference};
+use common::{numeric_plant, parameters, reference, symbolic_fireball};
 
 fn rel_diff(a: &faer::Mat<c64>, b: &faer::Mat<c64>) -> f64 {
     let mut num = 0.0f64;
@@ -28,18 +27,7 @@ fn rel_diff(a: &faer::Mat<c64>, b: &faer::Mat<c64>) -> f64 {
 fn fireball_lft_is_exact_over_the_box() {
     let data = reference();
     let params = parameters(&data);
-    let maps: Vec<ParamMap> = params
-        .iter()
-        .enumerate()
-        .map(|(i, p)| ParamMap::new(i, p.nominal, p.lower, p.upper, false).unwrap())
-        .collect();
-    let symbolic = |k: &str| -> Rational {
-        match UNCERTAIN.iter().position(|u| *u == k) {
-            Some(i) => maps[i].value().unwrap(),
-            None => Rational::from(data["parameters"][k]["value"].as_f64().unwrap()),
-        }
-    };
-    let model = assemble(&fireball::<Rational>(&data, &symbolic)).unwrap();
+    let model = assemble(&symbolic_fireball(&data, &params)).unwrap();
     let lft = realize(&model, params.clone()).unwrap();
     let reps = lft.system.repetitions();
     let total: usize = reps.iter().sum();

@@ -13,14 +13,13 @@ use rand_chacha::ChaCha8Rng;
 use skychain_compiler::lft_model::realize;
 use skychain_compiler::lower::Mechanics;
 use skychain_compiler::mechanics::assembly::assemble;
-use skychain_compiler::symbolic::{ParamMap, Rational};
 use skychain_compiler::twoport::{TwoPortError, realize_twoport};
 use skychain_dsl::source::{FsLoader, MemoryLoader};
 use skychain_runtime::StateSpace;
 use skychain_runtime::uncertain::UncertainSystem;
 
 mod common;
-use common::{UNCERTAIN, fireball, numeric_plant, parameters, reference};
+use common::{numeric_plant, parameters, reference, symbolic_fireball};
 
 fn rel_diff(a: &faer::Mat<c64>, b: &faer::Mat<c64>) -> f64 {
     let (mut num, mut den) = (0.0f64, 0.0f64);
@@ -60,18 +59,7 @@ fn deltas(k: usize, count: usize, seed: u64) -> Vec<Vec<f64>> {
 fn fireball_twoport_is_exact_over_the_box() {
     let data = reference();
     let params = parameters(&data);
-    let maps: Vec<ParamMap> = params
-        .iter()
-        .enumerate()
-        .map(|(i, p)| ParamMap::new(i, p.nominal, p.lower, p.upper, false).unwrap())
-        .collect();
-    let symbolic = |k: &str| -> Rational {
-        match UNCERTAIN.iter().position(|u| *u == k) {
-            Some(i) => maps[i].value().unwrap(),
-            None => Rational::from(data["parameters"][k]["value"].as_f64().unwrap()),
-        }
-    };
-    let chain = fireball::<Rational>(&data, &symbolic);
+    let chain = symbolic_fireball(&data, &params);
     let tp = realize_twoport(&chain, params.clone()).unwrap();
     let kane = realize(&assemble(&chain).unwrap(), params.clone()).unwrap();
     let (reps, kane_reps) = (tp.system.repetitions(), kane.system.repetitions());

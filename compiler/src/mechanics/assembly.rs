@@ -263,20 +263,8 @@ pub fn assemble<S: Scalar + Magnitude>(
         .iter()
         .map(|s| format!("{}.{s}", root.name))
         .collect();
-    let mut joint_coord: Vec<Vec<usize>> = vec![Vec::new(); chain.joints.len()];
-    let mut twist_coord: Vec<Option<usize>> = vec![None; chain.elements.len()];
-    for &e in &order {
-        if let Some(j) = parent[e] {
-            for a in &chain.joints[j].axes {
-                joint_coord[j].push(coordinates.len());
-                coordinates.push(format!("{}.r{}", chain.joints[j].name, a.name()));
-            }
-        }
-        if matches!(chain.elements[e].kind, ElementKind::Bifilar { .. }) {
-            twist_coord[e] = Some(coordinates.len());
-            coordinates.push(format!("{}.twist", chain.elements[e].name));
-        }
-    }
+    let (joint_coord, twist_coord) =
+        joint_and_twist_coordinates(chain, &order, &parent, &mut coordinates);
     let n = coordinates.len();
     let zero3 = || vec3::<S>(0.0, 0.0, 0.0);
 
@@ -620,6 +608,32 @@ fn invert_length<S: Scalar>(length: &S, name: &str) -> Result<S, AssemblyError> 
 
 /// For each element, the net downward force (N) carried at its top: the weight of its
 /// subtree (itself included) minus the buoyancy in it.
+/// The coordinates after the root's, in topological `order`: each joint's rotation angles
+/// (`JOINT.rX`) and each bi-filar's twist (`NAME.twist`), appended to `coordinates`; returns
+/// the coordinate indices per joint and the twist index per element.
+pub(crate) fn joint_and_twist_coordinates<S: Scalar>(
+    chain: &Chain<S>,
+    order: &[usize],
+    parent: &[Option<usize>],
+    coordinates: &mut Vec<String>,
+) -> (Vec<Vec<usize>>, Vec<Option<usize>>) {
+    let mut joint_coord: Vec<Vec<usize>> = vec![Vec::new(); chain.joints.len()];
+    let mut twist_coord: Vec<Option<usize>> = vec![None; chain.elements.len()];
+    for &e in order {
+        if let Some(j) = parent[e] {
+            for a in &chain.joints[j].axes {
+                joint_coord[j].push(coordinates.len());
+                coordinates.push(format!("{}.r{}", chain.joints[j].name, a.name()));
+            }
+        }
+        if matches!(chain.elements[e].kind, ElementKind::Bifilar { .. }) {
+            twist_coord[e] = Some(coordinates.len());
+            coordinates.push(format!("{}.twist", chain.elements[e].name));
+        }
+    }
+    (joint_coord, twist_coord)
+}
+
 /// The vertical forces on the chain, `(element, upward force, point)`: the weight at each
 /// CoG and the buoyancy at each centre; and the largest magnitude among them (the scale of
 /// the equilibrium checks).

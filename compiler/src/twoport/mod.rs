@@ -58,7 +58,7 @@ use thiserror::Error;
 use crate::lfr::{Lfr, LfrError};
 use crate::lft_model::{RealizationError, realize_rational_matrix, to_uncertain_system};
 use crate::mechanics::assembly::{AssemblyError, parents, subtree_weights, topological_order};
-use crate::mechanics::chain::{Chain, ElementKind, Load, Measure, Measured};
+use crate::mechanics::chain::{Chain, Load, Measure, Measured};
 use crate::mechanics::{Vec3, cross, sub3, vec3};
 use crate::symbolic::Rational;
 use element::{BodyLayout, body_matrix, c, check_trim, joint_matrix, reference};
@@ -119,20 +119,12 @@ pub fn realize_twoport(
     } else {
         Vec::new()
     };
-    let mut joint_coord: Vec<Vec<usize>> = vec![Vec::new(); chain.joints.len()];
-    let mut twist_coord: Vec<Option<usize>> = vec![None; ne];
-    for &e in &order {
-        if let Some(j) = parent[e] {
-            for a in &chain.joints[j].axes {
-                joint_coord[j].push(coordinates.len());
-                coordinates.push(format!("{}.r{}", chain.joints[j].name, a.name()));
-            }
-        }
-        if matches!(chain.elements[e].kind, ElementKind::Bifilar { .. }) {
-            twist_coord[e] = Some(coordinates.len());
-            coordinates.push(format!("{}.twist", chain.elements[e].name));
-        }
-    }
+    let (joint_coord, twist_coord) = crate::mechanics::assembly::joint_and_twist_coordinates(
+        chain,
+        &order,
+        &parent,
+        &mut coordinates,
+    );
     let n = coordinates.len();
 
     // Inputs, in load order.

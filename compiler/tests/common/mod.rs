@@ -10,6 +10,7 @@ use skychain_compiler::mechanics::assembly::{SecondOrderModel, assemble};
 use skychain_compiler::mechanics::chain::{
     Axis, Buoyancy, Chain, Element, ElementKind, Joint, Load, Measure, Measured, Output, PointRef,
 };
+use skychain_compiler::symbolic::{ParamMap, Rational};
 use skychain_runtime::StateSpace;
 use skychain_runtime::uncertain::UncertainParameter;
 
@@ -66,6 +67,23 @@ fn element<S: Scalar>(
 
 /// The FIREBall chain of `fireball-parameters.md`; `p(name)` gives each parameter of the
 /// JSON file (a number, or a rational function of δ for the uncertain ones).
+/// The chain in exact rational functions of δ: each uncertain parameter of [`UNCERTAIN`]
+/// through its δ map (`params`, in that order), the others at their values.
+pub fn symbolic_fireball(data: &Value, params: &[UncertainParameter]) -> Chain<Rational> {
+    let maps: Vec<ParamMap> = params
+        .iter()
+        .enumerate()
+        .map(|(i, p)| ParamMap::new(i, p.nominal, p.lower, p.upper, false).unwrap())
+        .collect();
+    let symbolic = |k: &str| -> Rational {
+        match UNCERTAIN.iter().position(|u| *u == k) {
+            Some(i) => maps[i].value().unwrap(),
+            None => Rational::from(data["parameters"][k]["value"].as_f64().unwrap()),
+        }
+    };
+    fireball::<Rational>(data, &symbolic)
+}
+
 pub fn fireball<S: Scalar>(data: &Value, p: &dyn Fn(&str) -> S) -> Chain<S> {
     let f = |k: &str| data["parameters"][k]["value"].as_f64().unwrap();
     let g = f("g");
