@@ -16,7 +16,6 @@ use std::time::Instant;
 use clap::Args;
 use rayon::prelude::*;
 use serde::Serialize;
-use skychain_compiler::lower::generalized_plant;
 use skychain_runtime::StateSpace;
 use skychain_runtime::analysis::{remove_hidden_zero_modes, sminreal};
 use skychain_runtime::freqresp::{logspace, sigma};
@@ -141,17 +140,11 @@ pub fn evaluate(
     })
 }
 
-/// Builds a model's generalized plant, rendering its diagnostics.
+/// Builds a model's generalized plant (compiled or lowered: [`model::plant`]), rendering
+/// its diagnostics.
 pub fn load_plant(path: &Path) -> Result<GeneralizedPlant, String> {
     let out = model::check(path)?;
-    let module = out
-        .module
-        .as_ref()
-        .expect("invariant: check() returns only checked modules");
-    generalized_plant(module).map_err(|d| {
-        eprint!("{}", skychain_dsl::diagnostic::render(&out.sources, &d));
-        format!("{}: the closed loop cannot be built", path.display())
-    })
+    model::plant(&out, path)
 }
 
 pub fn run(args: &AnalyzeArgs) -> Result<ExitCode, String> {

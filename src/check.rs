@@ -1,9 +1,12 @@
 //! `skychain check FILE...`: parses and checks `.chain` files with their imports.
 //!
-//! Prints one line per file (`FILE: ok: N parameters ...`) and exits 0 when no file has an
-//! error; otherwise prints every diagnostic on stderr (warnings too) and exits 1. `--dump`
-//! prints the checked IR; `--json` prints one object
-//! `{"files": [{"path", "ok", "errors", "warnings", "summary"}]}` (summary `null` on error).
+//! Prints one line per file (`FILE: ok: N parameters ...`, then `(compiled:
+//! skychain_models::NAME)` when the file is a model compiled into this binary, whose closed
+//! loop the other commands then take from the generated code) and exits 0 when no file has
+//! an error; otherwise prints every diagnostic on stderr (warnings too) and exits 1.
+//! `--dump` prints the checked IR; `--json` prints one object
+//! `{"files": [{"path", "ok", "errors", "warnings", "summary", "compiled"}]}` (summary
+//! `null` on error; compiled the generated module's path or `null`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -32,6 +35,7 @@ struct FileReport {
     errors: usize,
     warnings: usize,
     summary: Option<String>,
+    compiled: Option<&'static str>,
 }
 
 pub fn run(args: &CheckArgs) -> Result<ExitCode, String> {
@@ -44,13 +48,19 @@ pub fn run(args: &CheckArgs) -> Result<ExitCode, String> {
         if !out.diagnostics.is_empty() {
             eprint!("{}", out.render());
         }
+        let compiled = out
+            .module
+            .as_ref()
+            .and_then(|_| crate::model::compiled(&out))
+            .map(|m| m.module);
         let summary = out.module.as_ref().map(|m| m.summary());
         if !args.json {
+            let from = compiled.map_or_else(String::new, |c| format!(" (compiled: {c})"));
             match &summary {
                 Some(s) if warnings > 0 => {
-                    println!("{}: ok ({warnings} warnings): {s}", path.display())
+                    println!("{}: ok ({warnings} warnings): {s}{from}", path.display())
                 }
-                Some(s) => println!("{}: ok: {s}", path.display()),
+                Some(s) => println!("{}: ok: {s}{from}", path.display()),
                 None => eprintln!("{}: {errors} errors, {warnings} warnings", path.display()),
             }
             if args.dump
@@ -66,6 +76,7 @@ pub fn run(args: &CheckArgs) -> Result<ExitCode, String> {
             errors,
             warnings,
             summary,
+            compiled,
         });
     }
     if args.json {

@@ -21,7 +21,7 @@ pub fn run(args: &EmitArgs) -> Result<ExitCode, String> {
         .as_ref()
         .expect("invariant: check() returns only checked modules");
     let source = args.file.display().to_string();
-    match skychain_compiler::codegen::emit(module, &source) {
+    match skychain_compiler::codegen::emit(module, &source, out.sources.fingerprint()) {
         Ok(code) => {
             print!("{code}");
             Ok(ExitCode::SUCCESS)

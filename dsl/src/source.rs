@@ -65,6 +65,24 @@ impl SourceMap {
     pub fn is_empty(&self) -> bool {
         self.files.is_empty()
     }
+    /// A fingerprint of the model these files make: 64-bit FNV-1a over every file's text in
+    /// load order (the root first, then its imports), each followed by a `0xFF` byte (never
+    /// in UTF-8), so that moving text from one file to the next changes it. Paths are not
+    /// hashed: the same texts are the same model wherever they live. Stable across
+    /// platforms and releases; code generated from a model carries it (`SOURCE_FINGERPRINT`)
+    /// so that a tool can tell whether a file on disk is the model it was compiled from.
+    pub fn fingerprint(&self) -> u64 {
+        const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+        const PRIME: u64 = 0x0100_0000_01b3;
+        let mut h = OFFSET;
+        for file in &self.files {
+            for &b in file.source().as_bytes().iter().chain(&[0xFF]) {
+                h ^= u64::from(b);
+                h = h.wrapping_mul(PRIME);
+            }
+        }
+        h
+    }
     /// The id of an already loaded file with this path.
     pub fn find(&self, path: &Path) -> Option<FileId> {
         self.paths.iter().position(|p| p == path)
@@ -119,5 +137,39 @@ impl<'a> Files<'a> for SourceMap {
             .get(id)
             .ok_or(files::Error::FileMissing)?
             .line_range((), line_index)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn map(texts: &[&str]) -> SourceMap {
+        let mut m = SourceMap::default();
+        for (i, t) in texts.iter().enumerate() {
+            m.add(PathBuf::from(format!("f{i}.chain")), t.to_string());
+        }
+        m
+    }
+
+    #[test]
+    fn fingerprint_is_fnv1a_with_separators() {
+        // The published FNV-1a 64 test vector: "a" → 0xaf63dc4c8601ec8c; then one 0xFF.
+        let after_a: u64 = 0xaf63_dc4c_8601_ec8c;
+        let expected = (after_a ^ 0xFF).wrapping_mul(0x0100_0000_01b3);
+        assert_eq!(map(&["a"]).fingerprint(), expected);
+        assert_eq!(map(&[]).fingerprint(), 0xcbf2_9ce4_8422_2325);
+    }
+
+    #[test]
+    fn fingerprint_sees_file_boundaries_not_paths() {
+        assert_ne!(
+            map(&["ab", "c"]).fingerprint(),
+            map(&["a", "bc"]).fingerprint()
+        );
+        let mut other = SourceMap::default();
+        other.add(PathBuf::from("/elsewhere/x.chain"), "ab".into());
+        other.add(PathBuf::from("/elsewhere/y.chain"), "c".into());
+        assert_eq!(other.fingerprint(), map(&["ab", "c"]).fingerprint());
     }
 }

@@ -2,7 +2,10 @@
 //! generated code (`skychain_models::fireball::plant`, straight-line arithmetic + one LU)
 //! versus the interpreted path (`Mechanics::numeric`: lowering the IR's expression trees and
 //! assembling the chain at each point, then the same LU). Also the second-order matrices
-//! alone (no state space).
+//! alone (no state space), and the whole uncertain closed loop (the generalized plant every
+//! CLI command starts from): rebuilt from the generated constants
+//! (`skychain_runtime::compiled::plant_system(&fireball::PLANT)`) versus lowered from the IR
+//! (`skychain_compiler::lower::generalized_plant`, the LFT realisation included).
 
 use std::hint::black_box;
 use std::path::Path;
@@ -65,6 +68,25 @@ fn bench(c: &mut Criterion) {
             for v in &values {
                 black_box(mech.numeric(black_box(v)).expect("model"));
             }
+        })
+    });
+    g.finish();
+
+    let mut g = c.benchmark_group("fireball_closed_loop");
+    g.sample_size(10);
+    g.bench_function("generated", |b| {
+        b.iter(|| {
+            black_box(
+                skychain_runtime::compiled::plant_system(black_box(&fireball::PLANT))
+                    .expect("plant"),
+            )
+        })
+    });
+    g.bench_function("lowered", |b| {
+        b.iter(|| {
+            black_box(
+                skychain_compiler::lower::generalized_plant(black_box(module)).expect("plant"),
+            )
         })
     });
     g.finish();

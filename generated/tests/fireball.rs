@@ -161,3 +161,26 @@ fn parameters_round_trip_through_delta() {
     }
     assert!(fireball::PARAMETERS.iter().any(|p| p.angle));
 }
+
+#[test]
+fn generated_closed_loop_is_the_compilers_and_knows_its_source() {
+    let out = checked();
+    let module = out.module.as_ref().expect("checked");
+    let compiled = skychain_compiler::lower::generalized_plant(module).expect("the loop builds");
+    let generated = fireball::generalized_plant().expect("FIREBall has a closed loop");
+    assert_eq!(generated, &compiled);
+    let m = generated.system.interconnection();
+    assert_bitwise(
+        "closed-loop A",
+        m.a().to_owned(),
+        compiled.system.interconnection().a(),
+    );
+    assert_bitwise(
+        "closed-loop D",
+        m.d().to_owned(),
+        compiled.system.interconnection().d(),
+    );
+    assert_eq!(fireball::SOURCE_FINGERPRINT, out.sources.fingerprint());
+    assert_eq!(generated.requirements.len(), 3);
+    assert_eq!(generated.tunables.len(), 5);
+}

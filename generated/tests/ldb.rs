@@ -31,4 +31,7 @@ fn generated_ldb_is_the_compilers() {
         .to_state_space()
         .expect("numeric plant");
     assert_eq!(nominal.states(), interpreted.states());
+    let closed = skychain_compiler::lower::generalized_plant(module).expect("the loop builds");
+    assert_eq!(ldb::generalized_plant(), Some(&closed));
+    assert_eq!(ldb::SOURCE_FINGERPRINT, out.sources.fingerprint());
 }

@@ -3,7 +3,8 @@
 //! ([`ParameterInfo`], [`TfInfo`], [`TunableInfo`], [`RequirementInfo`]), constant sparse
 //! matrices ([`SparseMatrix`]) and the two run-time steps every generated module shares —
 //! the uncertain system from its constant LFT matrices ([`lft_system`]) and the state-space
-//! plant from the second-order matrices ([`SecondOrderMatrices::to_state_space`]).
+//! plant from the second-order matrices ([`SecondOrderMatrices::to_state_space`]) — and the
+//! whole generalized plant from its constants ([`PlantMatrices`], [`plant_system`]).
 //!
 //! Generated code evaluates the entries of `M, C, K, B, Cq, Cv` as straight-line arithmetic
 //! and calls into this module for everything that is the same for every model, so that a
@@ -11,6 +12,7 @@
 
 use faer::Mat;
 
+use crate::plant::{GeneralizedPlant, Requirement, SignalGroup, Tunable, TunableKind};
 use crate::uncertain::{UncertainParameter, UncertainSystem};
 use crate::{LtiError, StateSpace};
 
@@ -263,6 +265,132 @@ pub struct RequirementInfo {
     pub bound: Option<f64>,
     /// `<` rather than `<=`.
     pub strict: bool,
+}
+
+/// A named group of contiguous channels of a generalized plant (see
+/// [`crate::plant::SignalGroup`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SignalGroupInfo {
+    pub name: &'static str,
+    pub start: usize,
+    pub len: usize,
+}
+
+/// What a tunable element of a generalized plant is (see [`crate::plant::TunableKind`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PlantTunableKind {
+    /// A real scalar, SI units: `p = initial · (1 + v)` within `[lower, upper]`.
+    Scalar {
+        initial: f64,
+        value: f64,
+        lower: f64,
+        upper: f64,
+    },
+    /// A SISO transfer function of fixed `order`, coefficients in descending powers of `s`.
+    Tf {
+        order: usize,
+        num: &'static [f64],
+        den: &'static [f64],
+        stable: bool,
+    },
+}
+
+/// A tunable element of a generalized plant and the copies `repeats` of its block.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantTunableInfo {
+    pub name: &'static str,
+    pub kind: PlantTunableKind,
+    pub repeats: usize,
+}
+
+/// A requirement of a generalized plant, by channel indices (see
+/// [`crate::plant::Requirement`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantRequirementInfo {
+    pub name: &'static str,
+    pub objective: bool,
+    pub bound: Option<f64>,
+    pub inputs: &'static [usize],
+    pub outputs: &'static [usize],
+}
+
+/// A model's whole generalized plant as constants: the interconnection `M` (Δ channels
+/// first, then exogenous inputs and the tunable block's channels; the partition of
+/// [`crate::plant`]) with its own parameter list (the mechanics' and the transfer
+/// functions' uncertain parameters, repetitions counted over the whole loop), its signal
+/// groups, tunables and requirements.
+#[derive(Debug, Clone, Copy)]
+pub struct PlantMatrices {
+    pub system: LftMatrices,
+    pub parameters: &'static [ParameterInfo],
+    pub exogenous: &'static [SignalGroupInfo],
+    pub regulated: &'static [SignalGroupInfo],
+    pub tunables: &'static [PlantTunableInfo],
+    pub requirements: &'static [PlantRequirementInfo],
+}
+
+/// The [`GeneralizedPlant`] of constant plant matrices: the same value, bit for bit, as the
+/// compiler's in-process lowering of the model they were generated from.
+pub fn plant_system(plant: &PlantMatrices) -> Result<GeneralizedPlant, LtiError> {
+    let groups = |g: &[SignalGroupInfo]| {
+        g.iter()
+            .map(|g| SignalGroup {
+                name: g.name.into(),
+                start: g.start,
+                len: g.len,
+            })
+            .collect()
+    };
+    let tunables = plant
+        .tunables
+        .iter()
+        .map(|t| Tunable {
+            name: t.name.into(),
+            kind: match t.kind {
+                PlantTunableKind::Scalar {
+                    initial,
+                    value,
+                    lower,
+                    upper,
+                } => TunableKind::Scalar {
+                    initial,
+                    value,
+                    lower,
+                    upper,
+                },
+                PlantTunableKind::Tf {
+                    order,
+                    num,
+                    den,
+                    stable,
+                } => TunableKind::Tf {
+                    order,
+                    num: num.to_vec(),
+                    den: den.to_vec(),
+                    stable,
+                },
+            },
+            repeats: t.repeats,
+        })
+        .collect();
+    let requirements = plant
+        .requirements
+        .iter()
+        .map(|r| Requirement {
+            name: r.name.into(),
+            objective: r.objective,
+            bound: r.bound,
+            inputs: r.inputs.to_vec(),
+            outputs: r.outputs.to_vec(),
+        })
+        .collect();
+    Ok(GeneralizedPlant {
+        system: lft_system(&plant.system, plant.parameters)?,
+        exogenous: groups(plant.exogenous),
+        regulated: groups(plant.regulated),
+        tunables,
+        requirements,
+    })
 }
 
 #[cfg(test)]

@@ -32,8 +32,6 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 use serde_json::Value;
 
-use skychain_compiler::lower::generalized_plant;
-
 use crate::model;
 
 #[derive(Args)]
@@ -233,10 +231,7 @@ pub fn run(args: &ReportArgs) -> Result<ExitCode, String> {
         ));
     }
     // The closed loop too: every later step needs it, so its diagnostics are shown once.
-    let plant = generalized_plant(module).map_err(|d| {
-        eprint!("{}", skychain_dsl::diagnostic::render(&checked.sources, &d));
-        format!("{}: the closed loop cannot be built", args.file.display())
-    })?;
+    let plant = model::plant(&checked, &args.file)?;
     let has_tunables = !plant.tunables.is_empty();
     let summary = module.summary();
     let out_dir = args

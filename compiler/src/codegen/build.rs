@@ -164,7 +164,7 @@ impl Config {
                 println!("cargo::warning={line}");
             }
         }
-        let code = super::emit(module, &source_name(path))
+        let code = super::emit(module, &source_name(path), checked.sources.fingerprint())
             .map_err(|d| model_error(skychain_dsl::diagnostic::render(&checked.sources, &d)))?;
         let name = path
             .file_stem()

@@ -1,5 +1,6 @@
 //! The items of a generated model module: the parameter and δ structs, metadata constants,
-//! signal index constants, the constant LFT and the straight-line second-order plant.
+//! signal index constants, the constant LFT and the straight-line second-order plant (the
+//! closed loop's constants are [`super::generalized`]'s).
 
 use std::cell::Cell;
 
@@ -8,11 +9,12 @@ use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
 use skychain_dsl::ir;
 
-use super::signals;
 use super::tokens::{constants, field, float, horner, index, rational};
+use super::{generalized, signals};
 use crate::lft_model::LftModel;
 use crate::lower::Mechanics;
 use crate::symbolic::Rational;
+use skychain_runtime::uncertain::{UncertainParameter, UncertainSystem};
 
 /// A literal or the name of what is not finite.
 fn lit(v: f64, what: impl FnOnce() -> String) -> Result<TokenStream, String> {
@@ -25,15 +27,19 @@ pub fn module(
     source_name: &str,
     mechanics: &Mechanics<'_>,
     lft: &LftModel,
+    fingerprint: u64,
 ) -> Result<TokenStream, String> {
     let name = module.name.clone().unwrap_or_default();
     let title = module.title.clone().unwrap_or_default();
     let header = quote! {
         #[allow(unused_imports)]
         use ::skychain_runtime::compiled::{
-            LftMatrices, ParameterInfo, RequirementInfo, SecondOrderMatrices, SecondOrderNames,
-            SparseMatrix, TfEntry, TfInfo, TunableInfo,
+            LftMatrices, ParameterInfo, PlantMatrices, PlantRequirementInfo, PlantTunableInfo,
+            PlantTunableKind, RequirementInfo, SecondOrderMatrices, SecondOrderNames,
+            SignalGroupInfo, SparseMatrix, TfEntry, TfInfo, TunableInfo,
         };
+        #[allow(unused_imports)]
+        use ::skychain_runtime::plant::GeneralizedPlant;
         #[allow(unused_imports)]
         use ::skychain_runtime::uncertain::{UncertainParameter, UncertainSystem};
         #[allow(unused_imports)]
@@ -55,6 +61,7 @@ pub fn module(
     let lft_items = lft_constants(lft)?;
     let plant = plant(mechanics)?;
     let signal_items = signals::items(module)?;
+    let closed_loop = generalized::items(module, fingerprint)?;
     Ok(quote! {
         #header
         #parameters
@@ -62,7 +69,36 @@ pub fn module(
         #lft_items
         #plant
         #signal_items
+        #closed_loop
     })
+}
+
+/// One `ParameterInfo { … }` literal and the nominal's literal.
+pub(super) fn parameter_info(
+    p: &UncertainParameter,
+    r: usize,
+) -> Result<(TokenStream, TokenStream), String> {
+    let what = |k: &str| {
+        let name = p.name.clone();
+        let k = k.to_string();
+        move || format!("the {k} of parameter `{name}`")
+    };
+    let nominal = lit(p.nominal, what("nominal"))?;
+    let lower = lit(p.lower, what("lower bound"))?;
+    let upper = lit(p.upper, what("upper bound"))?;
+    let (name, unit, angle, r) = (&p.name, &p.unit, p.angle, index(r));
+    let info = quote! {
+        ParameterInfo {
+            name: #name,
+            unit: #unit,
+            nominal: #nominal,
+            lower: #lower,
+            upper: #upper,
+            angle: #angle,
+            repetitions: #r,
+        }
+    };
+    Ok((info, nominal))
 }
 
 /// `Parameters`, `Delta`, `PARAMETERS`, `NPARAMS`.
@@ -91,26 +127,8 @@ fn parameters(lft: &LftModel) -> Result<TokenStream, String> {
             " Normalised `{}`: −1 at {:?}, 0 at {:?}, +1 at {:?} {unit}.",
             p.name, p.lower, p.nominal, p.upper
         ));
-        let what = |k: &str| {
-            let name = p.name.clone();
-            let k = k.to_string();
-            move || format!("the {k} of parameter `{name}`")
-        };
-        let nominal = lit(p.nominal, what("nominal"))?;
-        let lower = lit(p.lower, what("lower bound"))?;
-        let upper = lit(p.upper, what("upper bound"))?;
-        let (name, unit, angle, r) = (&p.name, &p.unit, p.angle, index(r));
-        infos.push(quote! {
-            ParameterInfo {
-                name: #name,
-                unit: #unit,
-                nominal: #nominal,
-                lower: #lower,
-                upper: #upper,
-                angle: #angle,
-                repetitions: #r,
-            }
-        });
+        let (info, nominal) = parameter_info(p, r)?;
+        infos.push(info);
         nominals.push(nominal);
     }
     Ok(quote! {
@@ -244,7 +262,7 @@ fn sparse(m: MatRef<'_, f64>, what: &str) -> Result<TokenStream, String> {
         for j in 0..m.ncols() {
             let v = m[(i, j)];
             if v != 0.0 || v.is_sign_negative() {
-                let v = lit(v, || format!("{what}[{i}, {j}] of the LFT"))?;
+                let v = lit(v, || format!("{what}, entry [{i}, {j}],"))?;
                 let (i, j) = (index(i), index(j));
                 entries.push(quote!((#i, #j, #v)));
             }
@@ -256,27 +274,19 @@ fn sparse(m: MatRef<'_, f64>, what: &str) -> Result<TokenStream, String> {
     })
 }
 
-/// `LFT` and `uncertain_system()`.
-fn lft_constants(lft: &LftModel) -> Result<TokenStream, String> {
-    let m = lft.system.interconnection();
-    let a = sparse(m.a(), "A")?;
-    let b = sparse(m.b(), "B")?;
-    let c = sparse(m.c(), "C")?;
-    let d = sparse(m.d(), "D")?;
+/// The `LftMatrices { … }` literal of an uncertain system (`what` names it in errors).
+pub(super) fn lft_matrices(system: &UncertainSystem, what: &str) -> Result<TokenStream, String> {
+    let m = system.interconnection();
+    let a = sparse(m.a(), &format!("A of the {what}"))?;
+    let b = sparse(m.b(), &format!("B of the {what}"))?;
+    let c = sparse(m.c(), &format!("C of the {what}"))?;
+    let d = sparse(m.d(), &format!("D of the {what}"))?;
     let inputs = m.inputs();
     let outputs = m.outputs();
     let states = m.states();
-    let channels: Vec<_> = lft.system.channels().iter().map(|&k| index(k)).collect();
-    let q = index(channels.len());
+    let channels: Vec<_> = system.channels().iter().map(|&k| index(k)).collect();
     Ok(quote! {
-        /// Number of Δ channels `q = Σ r_i`.
-        pub const NCHANNELS: usize = #q;
-
-        /// The interconnection `M(s)` of `F_u(M, Δ)`: its first `q` inputs are the Δ outputs
-        /// `w`, its first `q` outputs the Δ inputs `z`, `w = Δ z`; `channels[j]` is the
-        /// parameter of Δ channel `j`.
-        #[allow(clippy::approx_constant)]
-        pub const LFT: LftMatrices = LftMatrices {
+        LftMatrices {
             a: #a,
             b: #b,
             c: #c,
@@ -285,7 +295,23 @@ fn lft_constants(lft: &LftModel) -> Result<TokenStream, String> {
             outputs: &[#(#outputs),*],
             states: &[#(#states),*],
             channels: &[#(#channels),*],
-        };
+        }
+    })
+}
+
+/// `LFT` and `uncertain_system()`.
+fn lft_constants(lft: &LftModel) -> Result<TokenStream, String> {
+    let matrices = lft_matrices(&lft.system, "LFT")?;
+    let q = index(lft.system.nchannels());
+    Ok(quote! {
+        /// Number of Δ channels `q = Σ r_i`.
+        pub const NCHANNELS: usize = #q;
+
+        /// The interconnection `M(s)` of `F_u(M, Δ)`: its first `q` inputs are the Δ outputs
+        /// `w`, its first `q` outputs the Δ inputs `z`, `w = Δ z`; `channels[j]` is the
+        /// parameter of Δ channel `j`.
+        #[allow(clippy::approx_constant)]
+        pub const LFT: LftMatrices = #matrices;
 
         /// The uncertain model `F_u(M(s), Δ)` over the whole parameter box (built once).
         pub fn uncertain_system() -> &'static UncertainSystem {

@@ -15,11 +15,15 @@
 //! - `second_order(p)`: every nonzero entry of `M, C, K, B, Cq, Cv` as straight-line
 //!   arithmetic (Horner schemes in δ of the exact symbolic model), and `plant(p)`, its state
 //!   space through one LU solve ([`skychain_runtime::compiled::SecondOrderMatrices`]);
-//! - `TRANSFER_FUNCTIONS`, `TUNABLES`, `REQUIREMENTS` in typed form.
+//! - `TRANSFER_FUNCTIONS`, `TUNABLES`, `REQUIREMENTS` in typed form;
+//! - `SOURCE_FINGERPRINT` (of the source texts, imports included), `PLANT` (the whole
+//!   closed loop as constants) and `generalized_plant()`, the same value as the in-process
+//!   [`crate::lower::generalized_plant`] (`None` when the closed loop cannot be built).
 //!
 //! Every float is emitted as the shortest decimal that round-trips to the same bits.
 
 mod build;
+mod generalized;
 mod items;
 mod signals;
 pub(crate) mod tokens;
@@ -46,10 +50,15 @@ fn model_span(module: &ir::Module) -> Span {
 }
 
 /// The generated Rust module of a checked model, formatted, with a `// @generated` header
-/// naming `source_name`. Fails with the diagnostics of the lowering (`E0913` for a model
+/// naming `source_name`; `fingerprint` is its sources'
+/// ([`skychain_dsl::source::SourceMap::fingerprint`]). Fails with the diagnostics of the lowering (`E0913` for a model
 /// without mechanics), of the realisation (`E0910`) or of the emission (`E0911`: a value
 /// that is not finite).
-pub fn emit(module: &ir::Module, source_name: &str) -> Result<String, Vec<Diagnostic>> {
+pub fn emit(
+    module: &ir::Module,
+    source_name: &str,
+    fingerprint: u64,
+) -> Result<String, Vec<Diagnostic>> {
     let mechanics = Mechanics::new(module).map_err(|d| {
         if d.is_empty() {
             // The lowering has nothing to say about a model without bodies.
@@ -88,7 +97,8 @@ pub fn emit(module: &ir::Module, source_name: &str) -> Result<String, Vec<Diagno
             .label("in this model"),
         ]
     };
-    let tokens = items::module(module, source_name, &mechanics, &lft).map_err(not_finite)?;
+    let tokens =
+        items::module(module, source_name, &mechanics, &lft, fingerprint).map_err(not_finite)?;
     let file: syn::File = syn::parse2(tokens).map_err(|e| {
         vec![
             Diagnostic::error(

@@ -3,9 +3,13 @@
 
 #[allow(unused_imports)]
 use ::skychain_runtime::compiled::{
-    LftMatrices, ParameterInfo, RequirementInfo, SecondOrderMatrices, SecondOrderNames,
-    SparseMatrix, TfEntry, TfInfo, TunableInfo,
+    LftMatrices, ParameterInfo, PlantMatrices, PlantRequirementInfo, PlantTunableInfo,
+    PlantTunableKind, RequirementInfo, SecondOrderMatrices, SecondOrderNames,
+    SignalGroupInfo, SparseMatrix, TfEntry, TfInfo, TunableInfo,
 };
+
+#[allow(unused_imports)]
+use ::skychain_runtime::plant::GeneralizedPlant;
 
 #[allow(unused_imports)]
 use ::skychain_runtime::uncertain::{UncertainParameter, UncertainSystem};
@@ -302,3 +306,129 @@ pub const TUNABLES: [TunableInfo; 0] = [];
 /// The requirements `‖inputs → weight · output‖∞`.
 #[allow(clippy::approx_constant)]
 pub const REQUIREMENTS: [RequirementInfo; 0] = [];
+
+/// Fingerprint of the source texts this module was generated from (the file and its
+/// imports, `skychain_dsl::source::SourceMap::fingerprint`): a file whose check
+/// gives the same value is this model.
+pub const SOURCE_FINGERPRINT: u64 = 6202712641126709473u64;
+
+/// The whole closed loop as constants: the interconnection `M` (inputs
+/// `[w_Δ; exogenous; w_K]`, outputs `[z_Δ; regulated; z_K]`), its parameters, signal
+/// groups, tunable elements (at the model's values) and requirements.
+#[allow(clippy::approx_constant)]
+pub const PLANT: PlantMatrices = PlantMatrices {
+    system: LftMatrices {
+        a: SparseMatrix {
+            nrows: 2,
+            ncols: 2,
+            entries: &[
+                (0, 1, 4.0),
+                (1, 0, -1.8393750000000004),
+                (1, 1, -0.037500000000000006),
+            ],
+        },
+        b: SparseMatrix {
+            nrows: 2,
+            ncols: 5,
+            entries: &[
+                (1, 0, -0.8485281374238572),
+                (1, 1, -0.3163625939123798),
+                (1, 2, 0.0006056750192999193),
+                (1, 3, -0.0007410987476327856),
+                (1, 4, -0.15000000000000002),
+            ],
+        },
+        c: SparseMatrix {
+            nrows: 5,
+            ncols: 2,
+            entries: &[
+                (0, 0, -2.0512805806091245e-17),
+                (0, 1, -0.0022097086912079614),
+                (1, 0, -0.029050500995181586),
+                (1, 1, -0.0011848259534669855),
+                (2, 0, 0.0027686603590892983),
+                (2, 1, 0.00011293019602325511),
+                (3, 0, -0.006350357936821498),
+                (3, 1, -0.00013087193704643338),
+                (4, 0, 0.25),
+            ],
+        },
+        d: SparseMatrix {
+            nrows: 5,
+            ncols: 5,
+            entries: &[
+                (0, 0, -0.05000000000000001),
+                (0, 1, -0.004276744878560418),
+                (0, 2, -0.0448660165418172),
+                (0, 3, 3.593479518612514e-6),
+                (0, 4, -0.008838834764831846),
+                (1, 0, -0.02680955091911431),
+                (1, 1, -0.010049772849639925),
+                (1, 2, 2.6154417514346562e-5),
+                (1, 3, 0.023112215933773824),
+                (1, 4, -0.0023671658958821866),
+                (2, 0, 0.0025553186370806326),
+                (2, 1, 0.0009578819322244454),
+                (2, 2, -2.492936174108337e-6),
+                (2, 3, -0.0022031120863780663),
+                (2, 4, 0.0012106284583876142),
+                (3, 0, -0.002961293892881664),
+                (3, 1, -0.001104208075337757),
+                (3, 2, 2.1303950481029846e-6),
+                (3, 3, 5.2265785792019346e-5),
+                (3, 4, -0.0005181624523955299),
+            ],
+        },
+        inputs: &["#1:mech.w", "#3:mech.w", "#5:mech.w", "#7:mech.w", "in:push[1]"],
+        outputs: &["#2:mech.z", "#4:mech.z", "#6:mech.z", "#8:mech.z", "mech:theta.y"],
+        states: &["hinge.ry", "d(hinge.ry)"],
+        channels: &[0, 1, 1, 1],
+    },
+    parameters: &[
+        ParameterInfo {
+            name: "bar_mass",
+            unit: "kg",
+            nominal: 10.0,
+            lower: 9.5,
+            upper: 10.5,
+            angle: false,
+            repetitions: 1,
+        },
+        ParameterInfo {
+            name: "bar_length",
+            unit: "m",
+            nominal: 2.0,
+            lower: 1.99,
+            upper: 2.01,
+            angle: false,
+            repetitions: 3,
+        },
+    ],
+    exogenous: &[
+        SignalGroupInfo {
+            name: "push",
+            start: 0,
+            len: 1,
+        },
+    ],
+    regulated: &[
+        SignalGroupInfo {
+            name: "theta",
+            start: 0,
+            len: 1,
+        },
+    ],
+    tunables: &[],
+    requirements: &[],
+};
+
+/// The model's generalized plant (built once): the same value as the in-process
+/// lowering of the source (`skychain_compiler::lower::generalized_plant`).
+pub fn generalized_plant() -> Option<&'static GeneralizedPlant> {
+    static PLANT_SYSTEM: ::std::sync::LazyLock<GeneralizedPlant> = ::std::sync::LazyLock::new(||
+    {
+        ::skychain_runtime::compiled::plant_system(&PLANT)
+            .expect("invariant: the plant was validated when the model was compiled")
+    });
+    Some(&PLANT_SYSTEM)
+}
