@@ -13,8 +13,15 @@
 //! source text with the initial values of the `tunable` statements replaced (spans of the
 //! parsed file), so that `analyze` on it gives the tuned γ.
 //!
+//! The model's `stage` statements make a tuning procedure (the paper's K1 with τ held, then
+//! K2 with everything free): each stage sets the tunables it names (`start`/`fix NAME =
+//! VALUE`), holds the `fix`ed ones (closed into the plant,
+//! [`skychain_runtime::plant::GeneralizedPlant::with_fixed`]) and tunes the others from the
+//! previous stage's result; `--stage NAME` runs one stage from the file's values. A model
+//! without stages is tuned in one stage, `robust`, over all its tunables.
+//!
 //! JSON (`--json`), stable keys: `model`, `requirements`, `seed`, `restarts`, `stages` (one
-//! per tuning stage; today one, `robust`) each with `name`, `gamma` [worst case over the
+//! per tuning stage, in order) each with `name`, `gamma` [worst case over the
 //! checked points, per requirement], `gamma_nominal`, `stable` (at every checked point),
 //! `feasible` (every constraint met on the checked points), `parameters` [`{name, value}` or
 //! `{name, num, den}`], `iterations`, `norm_evaluations`, `active_scenarios`, `active_deltas`,
@@ -36,7 +43,7 @@ use skychain_runtime::synthesis::{
     Phase, PlantBridge, Progress as TuneProgress, RobustTuneOptions, TuneOptions, tune_robust,
 };
 
-use crate::analyze::{evaluate, load_plant};
+use crate::analyze::evaluate;
 use crate::numfmt::sig;
 use crate::sampling::sample_deltas;
 
@@ -65,6 +72,10 @@ pub struct TuneArgs {
     /// converging.
     #[arg(long)]
     max_iterations: Option<usize>,
+    /// Run only this stage of the model's tuning procedure (`stage NAME: ...`), from the
+    /// file's values (default: every stage, in order, each from the previous result).
+    #[arg(long)]
+    stage: Option<String>,
     /// Write the tuned model here (the source with the tuned values).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -313,23 +324,175 @@ fn finite(v: &[f64]) -> Vec<Option<f64>> {
         .collect()
 }
 
+/// One stage of the procedure as the command runs it: its name, the tunables it sets
+/// (`start`/`fix NAME = VALUE`, SI units) and those it holds.
+struct StageSpec {
+    name: String,
+    set: Vec<(usize, f64)>,
+    fixed: Vec<usize>,
+}
+
+/// The stages to run: the model's `stage` statements (or the one named by `--stage`), each
+/// resolved against the plant's tunables; one stage `robust` that tunes everything when the
+/// model declares none.
+fn stage_specs(
+    args: &TuneArgs,
+    module: &skychain_dsl::ir::Module,
+    plant: &GeneralizedPlant,
+) -> Result<Vec<StageSpec>, String> {
+    if module.stages.is_empty() {
+        if let Some(name) = &args.stage {
+            return Err(format!(
+                "--stage {name}: {} declares no `stage`",
+                args.file.display()
+            ));
+        }
+        return Ok(vec![StageSpec {
+            name: "robust".into(),
+            set: Vec::new(),
+            fixed: Vec::new(),
+        }]);
+    }
+    let chosen: Vec<&skychain_dsl::ir::Stage> = match &args.stage {
+        Some(name) => {
+            let st = module
+                .stages
+                .iter()
+                .find(|s| &s.name == name)
+                .ok_or_else(|| {
+                    let names: Vec<&str> = module.stages.iter().map(|s| s.name.as_str()).collect();
+                    format!(
+                        "--stage {name}: no such stage (the model has: {})",
+                        names.join(", ")
+                    )
+                })?;
+            vec![st]
+        }
+        None => module.stages.iter().collect(),
+    };
+    chosen
+        .into_iter()
+        .map(|st| {
+            let mut spec = StageSpec {
+                name: st.name.clone(),
+                set: Vec::new(),
+                fixed: Vec::new(),
+            };
+            for item in &st.items {
+                let i = plant
+                    .tunables
+                    .iter()
+                    .position(|t| t.name == item.tunable)
+                    .ok_or_else(|| {
+                        format!(
+                            "stage {}: `{}` is not a tunable element of the loop",
+                            st.name, item.tunable
+                        )
+                    })?;
+                if let Some(v) = item.value {
+                    spec.set.push((i, v));
+                }
+                if item.fixed {
+                    spec.fixed.push(i);
+                }
+            }
+            Ok(spec)
+        })
+        .collect()
+}
+
 pub fn run(args: &TuneArgs) -> Result<ExitCode, String> {
     let start = Instant::now();
-    let plant = load_plant(&args.file)?;
-    let bridge = PlantBridge::new(&plant).map_err(|e| e.to_string())?;
+    let checked = crate::model::check(&args.file)?;
+    let module = checked
+        .module
+        .as_ref()
+        .expect("invariant: check() returns only checked modules");
+    let mut plant = crate::model::plant(&checked, &args.file)?;
+    let specs = stage_specs(args, module, &plant)?;
+    let k = plant.system.parameters().len();
+    let status = Status::new(args.json, args.verbose);
+    let mut stages = Vec::new();
+    let mut oracle_evals = Vec::new();
+    for (n, spec) in specs.iter().enumerate() {
+        for &(i, v) in &spec.set {
+            if let TunableKind::Scalar { value, .. } = &mut plant.tunables[i].kind {
+                *value = v;
+            }
+        }
+        let held = plant.with_fixed(&spec.fixed).map_err(|e| e.to_string())?;
+        let label = if specs.len() > 1 {
+            format!("stage {} ({}/{}), ", spec.name, n + 1, specs.len())
+        } else {
+            String::new()
+        };
+        let (stage, tuned, evals) = tune_stage(args, &held, &spec.name, &label, &status)
+            .inspect_err(|_| status.finish())?;
+        oracle_evals.push(evals);
+        for (t, new) in plant.tunables.iter_mut().zip(tuned.tunables) {
+            t.kind = new.kind;
+        }
+        stages.push(stage);
+    }
+    status.finish();
+
+    let mut written = None;
+    if let Some(out) = &args.out {
+        let text = std::fs::read_to_string(&args.file)
+            .map_err(|e| format!("{}: {e}", args.file.display()))?;
+        let imports = ImportBase::new(&args.file, out)?;
+        let new = rewrite_source(&text, &plant.tunables, imports.as_ref())?;
+        std::fs::write(out, new).map_err(|e| format!("{}: {e}", out.display()))?;
+        written = Some(out.display().to_string());
+    }
+    let report = Report {
+        model: args.file.display().to_string(),
+        requirements: plant.requirements.iter().map(|r| r.name.clone()).collect(),
+        seed: args.seed,
+        restarts: args.restarts.max(1),
+        stages,
+        out: written,
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string(&report).map_err(|e| e.to_string())?
+        );
+    } else {
+        print_human(&report, k, &oracle_evals);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// One robust tuning of the plant's (free) tunables from their current values: the stage's
+/// report, the tuned plant and the closed-loop evaluations of the worst-case search.
+fn tune_stage(
+    args: &TuneArgs,
+    plant: &GeneralizedPlant,
+    name: &str,
+    label: &str,
+    status: &Status,
+) -> Result<(Stage, GeneralizedPlant, usize), String> {
+    let start = Instant::now();
+    let bridge = PlantBridge::new(plant).map_err(|e| e.to_string())?;
     if bridge.blocks().is_empty() {
         return Err(format!(
-            "{}: the model has no tunable element in its loop",
-            args.file.display()
+            "{}: {}",
+            args.file.display(),
+            if plant.tunables.iter().any(|t| t.repeats == 0) && !plant.tunables.is_empty() {
+                format!("stage {name} holds every tunable element of the loop: nothing to tune")
+            } else {
+                "the model has no tunable element in its loop".to_string()
+            }
         ));
     }
     let k = plant.system.parameters().len();
     let nominal = vec![0.0; k];
     let problem = bridge
-        .problem(&plant, std::slice::from_ref(&nominal))
+        .problem(plant, std::slice::from_ref(&nominal))
         .map_err(|e| e.to_string())?;
 
-    let status = Status::new(args.json, args.verbose);
     let round = AtomicUsize::new(1);
     let active = AtomicUsize::new(1);
     let report_progress = |p: &TuneProgress| {
@@ -338,7 +501,7 @@ pub fn run(args: &TuneArgs) -> Result<ExitCode, String> {
             Phase::Descent => "descent",
         };
         status.set(format!(
-            "round {} ({} active scenarios), run {}: {phase}, iteration {}, objective {}, constraint {}",
+            "{label}round {} ({} active scenarios), run {}: {phase}, iteration {}, objective {}, constraint {}",
             round.load(Ordering::Relaxed),
             active.load(Ordering::Relaxed),
             p.restart,
@@ -369,10 +532,10 @@ pub fn run(args: &TuneArgs) -> Result<ExitCode, String> {
         }
         calls += 1;
         status.set(format!(
-            "round {}: worst-case search over the parameter box",
+            "{label}round {}: worst-case search over the parameter box",
             round.load(Ordering::Relaxed)
         ));
-        let tuned = match bridge.plant_at(&plant, &problem, &res.parameters) {
+        let tuned = match bridge.plant_at(plant, &problem, &res.parameters) {
             Ok(p) => p,
             Err(e) => {
                 oracle_error = Some(e.to_string());
@@ -383,7 +546,7 @@ pub fn run(args: &TuneArgs) -> Result<ExitCode, String> {
         match worst_point(&bridge, &tuned, &points, res.objective, res.constraint) {
             Ok((d, _, n)) => {
                 oracle_evals += n;
-                let scenario = bridge.scenario(&plant, &d).ok()?;
+                let scenario = bridge.scenario(plant, &d).ok()?;
                 candidate = Some(d);
                 round.fetch_add(1, Ordering::Relaxed);
                 active.store(deltas.len() + 1, Ordering::Relaxed);
@@ -395,19 +558,17 @@ pub fn run(args: &TuneArgs) -> Result<ExitCode, String> {
             }
         }
     })
-    .map_err(|e| {
-        status.finish();
-        e.to_string()
-    })?;
+    .map_err(|e| e.to_string())?;
     if let Some(e) = oracle_error {
-        status.finish();
         return Err(format!("worst-case search: {e}"));
     }
     // The last candidate was not added to the active set; the check below covers it.
     let last_candidate = candidate.take();
-    status.set("checking the tuned design over the parameter box".into());
+    status.set(format!(
+        "{label}checking the tuned design over the parameter box"
+    ));
     let tuned = bridge
-        .plant_at(&plant, &problem, &result.result.parameters)
+        .plant_at(plant, &problem, &result.result.parameters)
         .map_err(|e| e.to_string())?;
     let mut check = search_points(k, args.check_samples, args.seed ^ 0xc4ec_0000);
     check.extend(deltas.iter().cloned());
@@ -428,25 +589,14 @@ pub fn run(args: &TuneArgs) -> Result<ExitCode, String> {
             .zip(&worst)
             .zip(&bridge.bounds)
             .all(|((r, g), b)| r.objective || *g <= *b);
-    status.finish();
-
-    let mut written = None;
-    if let Some(out) = &args.out {
-        let text = std::fs::read_to_string(&args.file)
-            .map_err(|e| format!("{}: {e}", args.file.display()))?;
-        let imports = ImportBase::new(&args.file, out)?;
-        let new = rewrite_source(&text, &tuned.tunables, imports.as_ref())?;
-        std::fs::write(out, new).map_err(|e| format!("{}: {e}", out.display()))?;
-        written = Some(out.display().to_string());
-    }
 
     let stage = Stage {
-        name: "robust".into(),
+        name: name.to_string(),
         gamma: finite(&worst),
         gamma_nominal: finite(&gs[0]),
         stable,
         feasible,
-        parameters: parameters(&plant, &tuned.tunables),
+        parameters: parameters(plant, &tuned.tunables),
         iterations: result.result.iterations,
         norm_evaluations: result.norm_evaluations,
         active_scenarios: result.active.len(),
@@ -466,70 +616,66 @@ pub fn run(args: &TuneArgs) -> Result<ExitCode, String> {
         checked_points: check.len(),
         seconds: start.elapsed().as_secs_f64(),
     };
-    let report = Report {
-        model: args.file.display().to_string(),
-        requirements: plant.requirements.iter().map(|r| r.name.clone()).collect(),
-        seed: args.seed,
-        restarts: opts.tune.restarts,
-        stages: vec![stage],
-        out: written,
-        seconds: start.elapsed().as_secs_f64(),
-    };
-    if args.json {
-        println!(
-            "{}",
-            serde_json::to_string(&report).map_err(|e| e.to_string())?
-        );
-    } else {
-        print_human(&report, k, oracle_evals);
-    }
-    Ok(ExitCode::SUCCESS)
+    Ok((stage, tuned, oracle_evals))
 }
 
-fn print_human(report: &Report, k: usize, oracle_evals: usize) {
-    let st = &report.stages[0];
-    println!(
-        "{}: robust tuning over {k} uncertain parameters, {} active scenarios after {} rounds ({})",
-        report.model,
-        st.active_scenarios,
-        st.rounds.len(),
-        if st.converged {
-            "converged"
+fn print_human(report: &Report, k: usize, oracle_evals: &[usize]) {
+    for (st, evals) in report.stages.iter().zip(oracle_evals) {
+        let name = if report.stages.len() > 1 || st.name != "robust" {
+            format!(" stage {}:", st.name)
         } else {
-            "round limit reached"
-        }
-    );
-    println!(
-        "{} iterations (best run), {} norm evaluations, {} closed-loop evaluations in the worst-case search, {:.1} s",
-        st.iterations, st.norm_evaluations, oracle_evals, st.seconds
-    );
-    println!(
-        "checked on {} parameter points: {}",
-        st.checked_points,
-        if !st.stable {
-            "NOT stable everywhere"
-        } else if st.feasible {
-            "stable, every constraint met"
-        } else {
-            "stable, some constraint violated"
-        }
-    );
-    println!("  requirement      nominal    worst case");
-    for (r, name) in report.requirements.iter().enumerate() {
-        let f = |x: Option<f64>| x.map_or("inf".to_string(), |v| sig(v, 4));
+            String::new()
+        };
         println!(
-            "  {:<14} {:>9} {:>13}",
-            name,
-            f(st.gamma_nominal[r]),
-            f(st.gamma[r])
+            "{}:{name} robust tuning over {k} uncertain parameters, {} active scenarios after {} rounds ({})",
+            report.model,
+            st.active_scenarios,
+            st.rounds.len(),
+            if st.converged {
+                "converged"
+            } else {
+                "round limit reached"
+            }
         );
-    }
-    for p in &st.parameters {
-        match (&p.value, &p.num, &p.den) {
-            (Some(v), _, _) => println!("  {} = {}", p.name, sig(*v, 6)),
-            (_, Some(n), Some(d)) => println!("  {} = {}", p.name, tf_text(n, d)),
-            _ => {}
+        println!(
+            "{} iterations (best run), {} norm evaluations, {evals} closed-loop evaluations in the worst-case search, {:.1} s",
+            st.iterations, st.norm_evaluations, st.seconds
+        );
+        println!(
+            "checked on {} parameter points: {}",
+            st.checked_points,
+            if !st.stable {
+                "NOT stable everywhere"
+            } else if st.feasible {
+                "stable, every constraint met"
+            } else {
+                "stable, some constraint violated"
+            }
+        );
+        println!("  requirement      nominal    worst case");
+        for (r, name) in report.requirements.iter().enumerate() {
+            let f = |x: Option<f64>| x.map_or("inf".to_string(), |v| sig(v, 4));
+            println!(
+                "  {:<14} {:>9} {:>13}",
+                name,
+                f(st.gamma_nominal[r]),
+                f(st.gamma[r])
+            );
         }
+        for p in &st.parameters {
+            match (&p.value, &p.num, &p.den) {
+                (Some(v), _, _) => println!("  {} = {}", p.name, sig(*v, 6)),
+                (_, Some(n), Some(d)) => println!("  {} = {}", p.name, tf_text(n, d)),
+                _ => {}
+            }
+        }
+    }
+    if report.stages.len() > 1 {
+        println!(
+            "{} stages, {:.1} s in all",
+            report.stages.len(),
+            report.seconds
+        );
     }
     if let Some(out) = &report.out {
         println!("wrote {out}");

@@ -130,3 +130,89 @@ fn a_model_without_tunables_is_an_error() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("no tunable"), "{err}");
 }
+
+fn param(stage: &Value, name: &str) -> Value {
+    stage["parameters"]
+        .as_array()
+        .expect("parameters")
+        .iter()
+        .find(|p| p["name"] == name)
+        .unwrap_or_else(|| panic!("parameter {name}"))
+        .clone()
+}
+
+/// The model's `stage` statements run in order: K1 holds the filter at 100 ms and tunes the
+/// controller, K2 starts from K1's controller and tunes both; the written model holds K2's
+/// values. `--stage` runs one stage from the file's values.
+#[test]
+fn stages_run_in_order_each_from_the_previous_result() {
+    const STAGED: &str = "tests/models/run/tune_stages.chain";
+    let out_path = tmp("staged.chain");
+    let out_str = out_path.to_str().expect("utf-8 path");
+    let v = json(&skychain(
+        &[
+            "tune",
+            STAGED,
+            "--json",
+            "--max-rounds",
+            "2",
+            "--out",
+            out_str,
+        ],
+        None,
+    ));
+    let stages = v["stages"].as_array().expect("stages");
+    let names: Vec<&str> = stages.iter().map(|s| s["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["K1", "K2"]);
+    let (k1, k2) = (&stages[0], &stages[1]);
+    // K1: the filter is held at the stage's value, exactly; the controller moved.
+    assert_eq!(param(k1, "tau")["value"].as_f64(), Some(0.1));
+    let initial_num = [1.5, 3.0, 1.0];
+    assert_ne!(floats(&param(k1, "K")["num"]), initial_num);
+    // K2: tau is free now and moves; the worst case does not get worse than K1's.
+    let tau2 = param(k2, "tau")["value"].as_f64().expect("tau");
+    assert!((tau2 - 0.1).abs() > 1e-3, "tau stayed at {tau2}");
+    for st in [k1, k2] {
+        assert_eq!(st["stable"], true);
+        assert_eq!(st["feasible"], true);
+    }
+    let (g1, g2) = (floats(&k1["gamma"]), floats(&k2["gamma"]));
+    assert!(
+        g2[0] <= g1[0] * 1.01,
+        "K1 γ1 {} then K2 γ1 {}",
+        g1[0],
+        g2[0]
+    );
+    // The written model is K2: analyze reads K2's nominal γ back.
+    let a = json(&skychain(&["analyze", out_str, "--json"], None));
+    for (x, y) in floats(&a["gamma_nominal"])
+        .iter()
+        .zip(&floats(&k2["gamma_nominal"]))
+    {
+        assert!((x - y).abs() <= 1e-6 * y, "analyze γ {x} vs K2 {y}");
+    }
+    let _ = std::fs::remove_file(&out_path);
+
+    // One stage, by name: K1 from the file's values, the same K1 as above.
+    let one = json(&skychain(
+        &[
+            "tune",
+            STAGED,
+            "--json",
+            "--max-rounds",
+            "2",
+            "--stage",
+            "K1",
+        ],
+        None,
+    ));
+    assert_eq!(one["stages"].as_array().map(Vec::len), Some(1));
+    assert_eq!(one["stages"][0]["parameters"], k1["parameters"]);
+    let bad = skychain(&["tune", STAGED, "--stage", "K9"], None);
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("no such stage (the model has: K1, K2)"),
+        "{err}"
+    );
+}

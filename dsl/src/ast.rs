@@ -147,6 +147,18 @@ pub enum StmtKind {
         weight: Option<Path>,
         bound: Option<(BoundOp, Expr)>,
     },
+    /// `stage NAME [: (fix|start) TUNABLE [= EXPR], ...]`: one step of the tuning procedure.
+    Stage { name: Ident, items: Vec<StageItem> },
+}
+
+/// `fix NAME [= EXPR]` (held during the stage, at EXPR if given) or `start NAME = EXPR`
+/// (the stage starts from EXPR) in a `stage` statement.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StageItem {
+    pub fix: bool,
+    pub name: Ident,
+    pub value: Option<Expr>,
+    pub span: Span,
 }
 
 impl StmtKind {
@@ -169,7 +181,8 @@ impl StmtKind {
             | StmtKind::Signal { name, .. }
             | StmtKind::Tf { name, .. }
             | StmtKind::Delay { name, .. }
-            | StmtKind::Requirement { name, .. } => Some(name),
+            | StmtKind::Requirement { name, .. }
+            | StmtKind::Stage { name, .. } => Some(name),
         }
     }
 }

@@ -237,6 +237,23 @@ impl Formatter<'_> {
                 }
                 t
             }
+            StmtKind::Stage { name, items } => {
+                let items: Vec<String> = items
+                    .iter()
+                    .map(|i| {
+                        let kw = if i.fix { "fix" } else { "start" };
+                        match &i.value {
+                            Some(v) => format!("{kw} {} = {}", i.name.name, expr(v)),
+                            None => format!("{kw} {}", i.name.name),
+                        }
+                    })
+                    .collect();
+                if items.is_empty() {
+                    format!("stage {}", name.name)
+                } else {
+                    format!("stage {}: {}", name.name, items.join(", "))
+                }
+            }
         };
         self.out.push_str(&text);
     }

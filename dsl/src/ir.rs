@@ -307,6 +307,26 @@ pub struct Requirement {
     pub span: Span,
 }
 
+/// One step of the tuning procedure (`stage NAME: ...`): the stages run in declaration
+/// order, each from the previous one's result.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stage {
+    pub name: String,
+    pub items: Vec<StageItem>,
+    pub span: Span,
+}
+
+/// What a stage does to one tunable element (a tunable scalar or a `tunable tf`, by name):
+/// sets it to `value` (SI units; scalars only) before the stage, and holds it during the
+/// stage when `fixed`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StageItem {
+    pub tunable: String,
+    pub fixed: bool,
+    pub value: Option<f64>,
+    pub span: Span,
+}
+
 /// A checked model: everything of the root file and its imports.
 #[derive(Clone, Debug, Default)]
 pub struct Module {
@@ -335,6 +355,8 @@ pub struct Module {
     pub delays: Vec<Delay>,
     pub connections: Vec<Connection>,
     pub requirements: Vec<Requirement>,
+    /// The tuning procedure, in order (empty: one stage that tunes everything).
+    pub stages: Vec<Stage>,
 }
 
 impl Module {

@@ -184,3 +184,79 @@ fn generated_closed_loop_is_the_compilers_and_knows_its_source() {
     assert_eq!(generated.requirements.len(), 3);
     assert_eq!(generated.tunables.len(), 5);
 }
+
+#[test]
+fn fixing_tunables_keeps_the_closed_loop() {
+    use skychain_runtime::freqresp::freqresp;
+    let plant = fireball::generalized_plant().expect("FIREBall has a closed loop");
+    let index = |name: &str| {
+        plant
+            .tunables
+            .iter()
+            .position(|t| t.name == name)
+            .unwrap_or_else(|| panic!("tunable {name}"))
+    };
+    let fixed = [index("tau1"), index("K_ce")];
+    let held = plant.with_fixed(&fixed).expect("fixed");
+    assert_eq!(held.tunables[fixed[0]].repeats, 0);
+    assert_eq!(held.tunables[fixed[1]].repeats, 0);
+    assert_eq!(
+        held.ntunable(),
+        plant.ntunable() - plant.tunables[fixed[0]].repeats - plant.tunables[fixed[1]].repeats
+    );
+    let all: Vec<usize> = (0..plant.tunables.len()).collect();
+    let none = plant.with_fixed(&all).expect("all fixed");
+    assert_eq!(none.ntunable(), 0);
+    let omegas = [0.01, 0.3, 2.0, 15.0, 80.0, 600.0];
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let k = plant.system.parameters().len();
+    // On the requirement channels (the monitored signals also see the floating chain's
+    // exact poles at s = 0, whose rounding differs between the two closures). The closures
+    // differ only in rounding, which the evaluation of M(jω) amplifies at low frequency:
+    // the Padé delay states have entries ~1e9 and τ2 puts a pole at 0.01 rad/s, so the
+    // frequency response itself is accurate to ~1e-4 there, ~1e-6 from 0.3 rad/s.
+    let tolerance = |w: f64| if w < 0.1 { 1e-3 } else { 1e-6 };
+    // The tolerances can fail: K_ce moved by 1e-3 relative changes the response by more.
+    let mut moved = plant.clone();
+    if let skychain_runtime::plant::TunableKind::Tf { num, .. } =
+        &mut moved.tunables[index("K_ce")].kind
+    {
+        num.iter_mut().for_each(|c| *c *= 1.001);
+    }
+    let nominal = vec![0.0; k];
+    let r = &plant.requirements[0];
+    let at = |p: &skychain_runtime::plant::GeneralizedPlant| {
+        let g = p.closed_loop().unwrap().at_delta(&nominal).unwrap();
+        freqresp(&g.select(&r.inputs, &r.outputs).unwrap(), &omegas).unwrap()
+    };
+    let (a, b) = (at(&moved), at(plant));
+    assert!(
+        a.iter()
+            .zip(&b)
+            .zip(omegas)
+            .any(|((a, b), w)| rel_diff(a, b) > 10.0 * tolerance(w))
+    );
+    for delta in [
+        vec![0.0; k],
+        (0..k).map(|_| rng.random_range(-1.0..=1.0)).collect(),
+    ] {
+        for r in &plant.requirements {
+            let channel = |p: &skychain_runtime::plant::GeneralizedPlant| {
+                let g = p.closed_loop().unwrap().at_delta(&delta).unwrap();
+                let g = g.select(&r.inputs, &r.outputs).unwrap();
+                freqresp(&g, &omegas).unwrap()
+            };
+            let reference = channel(plant);
+            for p in [&held, &none] {
+                for ((a, b), w) in channel(p).iter().zip(&reference).zip(omegas) {
+                    let e = rel_diff(a, b);
+                    assert!(
+                        e < tolerance(w),
+                        "{} at {w} rad/s: changed by {e:e}",
+                        r.name
+                    );
+                }
+            }
+        }
+    }
+}

@@ -145,6 +145,64 @@ impl GeneralizedPlant {
         )
     }
 
+    /// The plant with the tunables `fixed` (indices into [`Self::tunables`]) held at their
+    /// current values: their blocks are closed into the interconnection (its states
+    /// appended after `M`'s) and their `repeats` set to 0, so that only the others remain
+    /// tunable. The closed loop is unchanged: `with_fixed(f).closed_loop()` is
+    /// `closed_loop()` up to the order of the states.
+    pub fn with_fixed(&self, fixed: &[usize]) -> Result<GeneralizedPlant, LtiError> {
+        if let Some(&bad) = fixed.iter().find(|&&i| i >= self.tunables.len()) {
+            return Err(LtiError::InvalidArgument(format!(
+                "with_fixed: tunable {bad} of a plant with {}",
+                self.tunables.len()
+            )));
+        }
+        let m = self.system.interconnection();
+        let q = self.system.nchannels();
+        let (first_in, first_out) = (q + self.nexogenous(), q + self.nregulated());
+        let (mut keep_in, mut keep_out): (Vec<usize>, Vec<usize>) =
+            ((0..first_in).collect(), (0..first_out).collect());
+        let (mut close_in, mut close_out) = (Vec::new(), Vec::new());
+        let mut blocks = Vec::new();
+        let mut offset = 0;
+        for (i, t) in self.tunables.iter().enumerate() {
+            let channels = offset..offset + t.repeats;
+            offset += t.repeats;
+            if fixed.contains(&i) && t.repeats > 0 {
+                close_in.extend(channels.clone().map(|c| first_in + c));
+                close_out.extend(channels.map(|c| first_out + c));
+                blocks.push(t.block()?);
+            } else {
+                keep_in.extend(channels.clone().map(|c| first_in + c));
+                keep_out.extend(channels.map(|c| first_out + c));
+            }
+        }
+        let mut tunables = self.tunables.clone();
+        for &i in fixed {
+            tunables[i].repeats = 0;
+        }
+        let system = if blocks.is_empty() {
+            self.system.clone()
+        } else {
+            keep_in.extend(close_in);
+            keep_out.extend(close_out);
+            let ordered = m.select(&keep_in, &keep_out)?;
+            let closed = lft_lower(&ordered, &append_all(&blocks)?)?;
+            UncertainSystem::new(
+                closed,
+                self.system.parameters().to_vec(),
+                self.system.channels().to_vec(),
+            )?
+        };
+        Ok(GeneralizedPlant {
+            system,
+            exogenous: self.exogenous.clone(),
+            regulated: self.regulated.clone(),
+            tunables,
+            requirements: self.requirements.clone(),
+        })
+    }
+
     /// The regulated group of this name.
     pub fn regulated_group(&self, name: &str) -> Option<&SignalGroup> {
         self.regulated.iter().find(|g| g.name == name)

@@ -11,6 +11,7 @@ pub mod interval;
 mod load;
 mod mechanics;
 mod signals;
+mod stages;
 mod transfer;
 mod values;
 
@@ -87,6 +88,7 @@ pub(crate) enum Kind {
     Output,
     Signal,
     Requirement,
+    Stage,
 }
 
 impl Kind {
@@ -108,6 +110,7 @@ impl Kind {
             Kind::Output => "output",
             Kind::Signal => "signal",
             Kind::Requirement => "requirement",
+            Kind::Stage => "tuning stage",
         }
     }
     /// "a body", "an input".
@@ -160,6 +163,7 @@ fn kind_of(s: &StmtKind) -> Option<Kind> {
         StmtKind::Output { .. } => Kind::Output,
         StmtKind::Signal { .. } => Kind::Signal,
         StmtKind::Requirement { .. } => Kind::Requirement,
+        StmtKind::Stage { .. } => Kind::Stage,
     })
 }
 
@@ -276,6 +280,11 @@ impl<'a> Checker<'a> {
                 self.check_requirement(i, &mut used);
             }
         }
+        for i in 0..self.stmts.len() {
+            if let StmtKind::Stage { .. } = &self.stmts[i].kind {
+                self.check_stage(i);
+            }
+        }
         for (port, span) in std::mem::take(&mut self.signal_reads) {
             used.entry(port).or_insert(span);
         }
@@ -365,7 +374,7 @@ impl<'a> Checker<'a> {
                 Kind::Load => "load",
                 Kind::Output => "output",
                 Kind::Signal => "signal",
-                Kind::Const | Kind::Let | Kind::Requirement => continue,
+                Kind::Const | Kind::Let | Kind::Requirement | Kind::Stage => continue,
             };
             let n = counts.entry(table).or_insert(0);
             self.ids.insert(i, *n);

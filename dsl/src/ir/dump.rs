@@ -196,6 +196,20 @@ impl Module {
                 self.port(r.output)
             );
         }
+        for st in &self.stages {
+            let items: Vec<String> = st
+                .items
+                .iter()
+                .map(|i| {
+                    let kw = if i.fixed { "fix" } else { "start" };
+                    match i.value {
+                        Some(v) => format!("{kw} {} = {v:?}", i.tunable),
+                        None => format!("{kw} {}", i.tunable),
+                    }
+                })
+                .collect();
+            let _ = writeln!(o, "stage {}: [{}]", st.name, items.join(", "));
+        }
         o
     }
 

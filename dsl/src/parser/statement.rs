@@ -171,6 +171,26 @@ impl Builder<'_> {
                     bound,
                 }
             }
+            Rule::stage_stmt => {
+                let name = self.ident(it.next().expect("grammar: stage name"));
+                let items = it
+                    .map(|q| {
+                        let span = self.span(&q);
+                        let mut parts = q.into_inner();
+                        let fix =
+                            parts.next().expect("grammar: fix or start").as_rule() == Rule::kw_fix;
+                        let name = self.ident(parts.next().expect("grammar: tunable name"));
+                        let value = parts.next().map(|e| self.expr(e, 0));
+                        StageItem {
+                            fix,
+                            name,
+                            value,
+                            span,
+                        }
+                    })
+                    .collect();
+                StmtKind::Stage { name, items }
+            }
             other => unreachable!("grammar: unexpected statement rule {other:?}"),
         };
         let _ = span_all;
