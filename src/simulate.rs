@@ -23,11 +23,35 @@
 //! prediction. Other exogenous inputs are zero. The run starts
 //! from the zero state (no warm-up).
 //!
+//! **Recorded inputs.** `--input GROUP=PATH.csv` (repeatable) adds a recorded
+//! deterministic input on an exogenous group, the recorded counterpart of `--step` (not
+//! part of the prediction either; several inputs on one group add up). The CSV: a header
+//! row (any names; `t_s,…` by convention), then one row per sample: the time in s, then
+//! one value per channel of the group, in SI units and radians. Times are finite and
+//! strictly increasing; blank lines and lines starting with `#` are skipped. The
+//! simulation is a zero-order hold at `--rate`: at each step `t_k = k T` the input is read
+//! from the record and held over `[t_k, t_k + T)`. `--input-hold linear` (default) reads
+//! the record by linear interpolation between its samples (MATLAB's `interp1`, the
+//! reading of `lsim`'s `'foh'`), `--input-hold zoh` takes the last sample at or before
+//! `t_k` (`lsim`'s `'zoh'`). Both give the sample values exactly at the sample times, so a
+//! record on the simulation grid (`t = k/rate`) gives the same run either way, that of
+//! `lsim(sys, u, t, x0, 'zoh')`: within a step the input is held, not ramped (an error of
+//! order `T` in the input's slope, choose `--rate` accordingly). A sample counts as
+//! reached at `t_k ≥ t − 1e-12 max(|t|, 1)` (the tolerance of `--step`). Before the first
+//! sample the first value is held, after the last sample the last value
+//! (runtime::sim::Recorded); `recorded_in` gives the record's span, so that a run longer
+//! than the record shows.
+//!
 //! **Metrics** (runtime::pointing): APE and RPE (non-overlapping windows of `--window` s)
 //! of each axis of the error group (`--error`, default `e`, in rad), reported in arcsec as
 //! RMS (1σ) and 99.73 % percentile of `|·|`; the prediction is `σ² = (1/2π) ∫ F Φ_e dω` for
 //! white inputs of unit intensity (the held noises' sinc² roll-off above their rate is
 //! not in it).
+//!
+//! **Stepping** (runtime::sim::simulator): the discrete system is stepped in its real
+//! block-diagonal modal form when its eigenvector matrix is well conditioned (κ₂ ≤ 1e6),
+//! else in the dense form (`--stepping dense` forces it); both are exact representations
+//! of the same recursion and agree to rounding (FIREBall: 5e-11 relative on the RPE).
 //!
 //! **Streaming.** Only the current state is kept. The CSV (`--out`) is written as the run
 //! goes, one row every `--decimate` steps (default 1: every step): `t_s`, then the error
@@ -44,22 +68,28 @@
 //! `ape_arcsec` [RMS per axis], `rpe_arcsec` [RMS per axis], `ape_p997_arcsec`,
 //! `rpe_p997_arcsec`, `ape_predicted_arcsec`, `rpe_predicted_arcsec` [σ per axis; `null`
 //! when the prediction fails or there is no noise], `noise` [{group, rates_hz}], `steps_in`
-//! [{group, amplitude, t0}] (the `--step` inputs), `out` (CSV path or `null`),
+//! [{group, amplitude, t0}] (the `--step` inputs), `recorded_in` [{group, path, samples,
+//! t_first, t_last}] (the `--input` records: sample count, first and last time in s),
+//! `input_hold` (`"linear"` or `"zoh"`), `stepping` (`"modal"` or `"dense"`: the form
+//! used), `modal_condition` (κ₂ of the modal eigenvector matrix, `null` when not computed),
+//! `out` (CSV path or `null`),
 //! `seconds` (wall time), `simulation_seconds` (the time loop alone), `plots` (files).
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 use serde::Serialize;
 use skychain_runtime::analysis::remove_hidden_zero_modes;
 use skychain_runtime::freqresp::FrequencyEvaluator;
 use skychain_runtime::plant::GeneralizedPlant;
 use skychain_runtime::pointing::{PointingMetrics, ape_weight, rpe_weight, variance_from_system};
 use skychain_runtime::psd::{Welch, WelchOptions};
-use skychain_runtime::sim::{NoiseChannel, Simulator, Step, WhiteNoise, zoh};
+use skychain_runtime::sim::{
+    Interpolation, NoiseChannel, Recorded, Simulator, Step, Stepping, WhiteNoise, zoh,
+};
 
 use crate::analyze::load_plant;
 use crate::numfmt::sig;
@@ -81,7 +111,7 @@ pub struct SimulateArgs {
     /// Noise group and rates, `GROUP` or `GROUP=R1,R2,…` (Hz); repeatable (see the docs).
     #[arg(long = "noise")]
     noise: Vec<String>,
-    /// No stochastic input: only the deterministic ones (`--step`).
+    /// No stochastic input: only the deterministic ones (`--step`, `--input`).
     #[arg(long)]
     no_noise: bool,
     /// A step on an exogenous group, `GROUP=A@T` or `GROUP=A1,A2,…@T` (SI units, radians;
@@ -89,6 +119,20 @@ pub struct SimulateArgs {
     /// 0); repeatable. Steps are not in the frequency-domain prediction (noises only).
     #[arg(long = "step", value_name = "GROUP=A[,…][@T]")]
     step: Vec<String>,
+    /// A recorded input on an exogenous group, `GROUP=PATH.csv`: a header row, then rows
+    /// `t_s,v1,v2,…` (time in s, one value per channel, SI units, radians); repeatable.
+    /// Not in the frequency-domain prediction.
+    #[arg(long = "input", value_name = "GROUP=PATH.csv")]
+    input: Vec<String>,
+    /// How `--input` records are read between their samples: `linear` interpolation or
+    /// `zoh` (the last sample at or before t). First value before the first sample, last
+    /// value after the last.
+    #[arg(long, value_enum, default_value_t = InputHold::Linear)]
+    input_hold: InputHold,
+    /// How the state is stepped: `auto` (the modal form when well conditioned, else
+    /// dense) or `dense` (always the dense discrete A); the two agree to rounding.
+    #[arg(long, value_enum, default_value_t = SteppingArg::Auto)]
+    stepping: SteppingArg,
     /// The LOS-error output group (rad).
     #[arg(long, default_value = "e")]
     error: String,
@@ -111,6 +155,34 @@ pub struct SimulateArgs {
     /// One JSON object on stdout.
     #[arg(long)]
     json: bool,
+}
+
+/// How a recorded input is read between its samples (`--input-hold`).
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+enum InputHold {
+    /// Linear interpolation between the two samples around t.
+    Linear,
+    /// The last sample at or before t (zero-order hold).
+    Zoh,
+}
+
+/// `--stepping`.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum SteppingArg {
+    /// The modal form when well conditioned, else dense.
+    Auto,
+    /// Always the dense form.
+    Dense,
+}
+
+#[derive(Serialize)]
+struct RecordedReport {
+    group: String,
+    path: String,
+    samples: usize,
+    t_first: f64,
+    t_last: f64,
 }
 
 #[derive(Serialize)]
@@ -145,6 +217,10 @@ struct Report {
     rpe_predicted_arcsec: Option<Vec<f64>>,
     noise: Vec<NoiseReport>,
     steps_in: Vec<StepReport>,
+    recorded_in: Vec<RecordedReport>,
+    input_hold: InputHold,
+    stepping: &'static str,
+    modal_condition: Option<f64>,
     out: Option<String>,
     seconds: f64,
     simulation_seconds: f64,
@@ -221,6 +297,131 @@ fn step_spec(plant: &GeneralizedPlant, spec: &str) -> Result<StepInput, String> 
         amplitude,
         t0,
     })
+}
+
+/// A parsed `--input GROUP=PATH.csv`.
+struct RecordedInput {
+    group: String,
+    path: PathBuf,
+    start: usize,
+    channels: usize,
+    times: Vec<f64>,
+    values: Vec<Vec<f64>>,
+}
+
+fn input_spec(plant: &GeneralizedPlant, spec: &str) -> Result<RecordedInput, String> {
+    let (name, path) = spec
+        .split_once('=')
+        .ok_or_else(|| format!("--input {spec}: expected GROUP=PATH.csv"))?;
+    let (name, path) = (name.trim(), path.trim());
+    let g = plant.exogenous_group(name).ok_or_else(|| {
+        let names: Vec<&str> = plant.exogenous.iter().map(|g| g.name.as_str()).collect();
+        format!(
+            "--input {spec}: no exogenous group `{name}` (the model has: {})",
+            names.join(", ")
+        )
+    })?;
+    if path.is_empty() {
+        return Err(format!("--input {spec}: expected GROUP=PATH.csv (no path)"));
+    }
+    let path = PathBuf::from(path);
+    let (times, values) = read_record(&path, name, g.len)?;
+    Ok(RecordedInput {
+        group: name.to_string(),
+        path,
+        start: g.start,
+        channels: g.len,
+        times,
+        values,
+    })
+}
+
+/// Reads a recorded input for the `channels` channels of the group `group`: a header row,
+/// then rows `t,v1,…,v_channels` (see the module documentation). Every error names the
+/// file, and the line and column (1-based) when it is about one cell.
+fn read_record(
+    path: &Path,
+    group: &str,
+    channels: usize,
+) -> Result<(Vec<f64>, Vec<Vec<f64>>), String> {
+    let file = path.display();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("--input {group}={file}: cannot read the file: {e}"))?;
+    let want = 1 + channels;
+    let mut header: Option<Vec<String>> = None;
+    let mut times: Vec<f64> = Vec::new();
+    let mut values: Vec<Vec<f64>> = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let at = format!("{file}:{}", i + 1);
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        let Some(head) = &header else {
+            if fields.iter().all(|f| f.parse::<f64>().is_ok()) {
+                return Err(format!(
+                    "{at}: expected a header row (`t_s` then one name per channel of `{group}`), found numbers only: `{line}`"
+                ));
+            }
+            if fields.len() != want {
+                return Err(format!(
+                    "{at}: the header has {} columns, expected {want} (time, then the {channels} channels of `{group}`)",
+                    fields.len()
+                ));
+            }
+            header = Some(fields.iter().map(|f| f.to_string()).collect());
+            continue;
+        };
+        if fields.len() != want {
+            return Err(format!(
+                "{at}: {} columns, expected {want} (time, then the {channels} channels of `{group}`)",
+                fields.len()
+            ));
+        }
+        let mut row = Vec::with_capacity(channels);
+        for (c, f) in fields.iter().enumerate() {
+            let v = f.parse::<f64>().map_err(|_| {
+                format!(
+                    "{at}: column {} (`{}`): `{f}` is not a number",
+                    c + 1,
+                    head[c]
+                )
+            })?;
+            if !v.is_finite() {
+                return Err(format!(
+                    "{at}: column {} (`{}`): `{f}` is not finite",
+                    c + 1,
+                    head[c]
+                ));
+            }
+            if c == 0 {
+                if let Some(&prev) = times.last()
+                    && v <= prev
+                {
+                    return Err(format!(
+                        "{at}: column 1 (`{}`): times must increase strictly ({v} s after {prev} s)",
+                        head[0]
+                    ));
+                }
+                times.push(v);
+            } else {
+                row.push(v);
+            }
+        }
+        values.push(row);
+    }
+    if header.is_none() {
+        return Err(format!(
+            "--input {group}={file}: the file is empty (expected a header row, then rows `t_s,v1,…`)"
+        ));
+    }
+    if times.is_empty() {
+        return Err(format!(
+            "--input {group}={file}: no sample after the header (expected rows `t_s,v1,…`)"
+        ));
+    }
+    Ok((times, values))
 }
 
 /// The noise groups and per-channel rates (Hz), from `--noise` or the default.
@@ -334,8 +535,13 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
         .iter()
         .map(|spec| step_spec(&plant, spec))
         .collect::<Result<Vec<_>, _>>()?;
-    if noise.is_empty() && step_inputs.is_empty() {
-        return Err("--no-noise without --step: the run has no input".into());
+    let recorded_inputs = args
+        .input
+        .iter()
+        .map(|spec| input_spec(&plant, spec))
+        .collect::<Result<Vec<_>, _>>()?;
+    if noise.is_empty() && step_inputs.is_empty() && recorded_inputs.is_empty() {
+        return Err("--no-noise without --step or --input: the run has no input".into());
     }
 
     let closed = plant.closed_loop().map_err(|e| e.to_string())?;
@@ -353,10 +559,13 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
             channels.push(NoiseChannel::from_intensity(1.0, r));
         }
     }
-    // Noise channels first (the prediction's inputs), then the steps'.
+    // Noise channels first (the prediction's inputs), then the steps', then the records'.
     let nnoise = inputs.len();
     for st in &step_inputs {
         inputs.extend(st.start..st.start + st.amplitude.len());
+    }
+    for rec in &recorded_inputs {
+        inputs.extend(rec.start..rec.start + rec.channels);
     }
     let outputs: Vec<usize> = (err_group.start..err_group.start + naxes)
         .chain(ang_start..ang_start + nang)
@@ -389,7 +598,13 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
 
     // The run.
     let steps = (args.duration * args.rate).round().max(1.0) as u64;
-    let mut sim = Simulator::new(&disc).map_err(|e| e.to_string())?;
+    let stepping = match args.stepping {
+        SteppingArg::Auto => Stepping::Auto,
+        SteppingArg::Dense => Stepping::Dense,
+    };
+    let mut sim = Simulator::with_stepping(&disc, stepping).map_err(|e| e.to_string())?;
+    let stepping_used = if sim.is_modal() { "modal" } else { "dense" };
+    let modal_condition = sim.modal_condition().filter(|c| c.is_finite());
     if nnoise > 0 {
         sim = sim
             .with_source(
@@ -411,6 +626,25 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
                 },
             )
             .map_err(|e| e.to_string())?;
+    }
+    let mode = match args.input_hold {
+        InputHold::Linear => Interpolation::Linear,
+        InputHold::Zoh => Interpolation::Hold,
+    };
+    let mut recorded_in = Vec::with_capacity(recorded_inputs.len());
+    for rec in recorded_inputs {
+        let idx: Vec<usize> = (next..next + rec.channels).collect();
+        next += idx.len();
+        recorded_in.push(RecordedReport {
+            group: rec.group,
+            path: rec.path.display().to_string(),
+            samples: rec.times.len(),
+            t_first: rec.times[0],
+            t_last: rec.times[rec.times.len() - 1],
+        });
+        let source = Recorded::new(rec.times, rec.values, mode)
+            .map_err(|e| format!("--input {}: {e}", rec.path.display()))?;
+        sim = sim.with_source(&idx, source).map_err(|e| e.to_string())?;
     }
     let mut metrics =
         PointingMetrics::new(naxes, ts, args.window, ARCSEC).map_err(|e| e.to_string())?;
@@ -598,6 +832,10 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
                 t0: st.t0,
             })
             .collect(),
+        recorded_in,
+        input_hold: args.input_hold,
+        stepping: stepping_used,
+        modal_condition,
         out: args.out.as_ref().map(|p| p.display().to_string()),
         seconds: start.elapsed().as_secs_f64(),
         simulation_seconds,
@@ -619,9 +857,29 @@ pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
             report.hidden_modes,
             report.seed
         );
+        match report.modal_condition {
+            Some(c) if report.stepping == "modal" => {
+                println!("  stepped in the modal form (κ₂(V) = {})", sig(c, 3))
+            }
+            Some(c) => println!(
+                "  stepped in the dense form (modal κ₂(V) = {} is too large)",
+                sig(c, 3)
+            ),
+            None => println!("  stepped in the dense form"),
+        }
         for n in &report.noise {
             let rates: Vec<String> = n.rates_hz.iter().map(|r| sig(*r, 4)).collect();
             println!("  noise `{}` at {} Hz", n.group, rates.join(", "));
+        }
+        for r in &report.recorded_in {
+            println!(
+                "  input `{}` from {} ({} samples, {} s to {} s)",
+                r.group,
+                r.path,
+                r.samples,
+                sig(r.t_first, 6),
+                sig(r.t_last, 6)
+            );
         }
         println!(
             "  {} axis   APE rms   APE 99.73%  APE pred   RPE rms   RPE 99.73%  RPE pred   (arcsec, RPE over {} s)",

@@ -9,7 +9,8 @@
 //! - [`sources`]: inputs (seeded white noise at per-channel rates with sample-and-hold,
 //!   steps, references, recorded samples);
 //! - [`simulator`]: the streaming loop `x_{k+1} = A_d x_k + B_d u_k`, `y_k = C x_k + D u_k`
-//!   that pushes each output sample to a sink.
+//!   that pushes each output sample to a sink, stepped in the real block-diagonal modal
+//!   form of `A_d` when its eigenvectors are well conditioned, else densely.
 //!
 //! Time is in seconds, `t_k = k T`; angles and other signals are in the units of the model.
 
@@ -22,7 +23,7 @@ pub use discretize::{
     DiscreteSystem, NoisyDiscretization, white_noise_covariance, zoh, zoh_with_white_noise,
 };
 pub use expm::expm;
-pub use simulator::Simulator;
+pub use simulator::{MAX_MODAL_CONDITION, Simulator, Stepping};
 pub use sources::{
     InputSource, Interpolation, NoiseChannel, Recorded, Reference, Step, WhiteNoise,
 };

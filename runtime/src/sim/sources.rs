@@ -205,7 +205,9 @@ pub enum Interpolation {
 
 /// A recorded input: samples `values[k]` (one value per channel) at increasing times
 /// `times[k]` (s). Before the first sample the first value is used, after the last the
-/// last value.
+/// last value. A sample counts as reached at `t ≥ times[k] − 1e-12 max(|times[k]|, 1)`
+/// (the tolerance of [`Step`]), so a sample on the simulator's grid is read at its step
+/// even when `k T` rounds just below it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recorded {
     times: Vec<f64>,
@@ -265,10 +267,11 @@ impl InputSource for Recorded {
     }
     fn fill(&mut self, _k: u64, t: f64, out: &mut [f64]) {
         let n = self.times.len();
-        if t < self.times[self.cursor] {
+        let reached = |tk: f64| t >= tk - 1e-12 * tk.abs().max(1.0);
+        if !reached(self.times[self.cursor]) {
             self.cursor = 0; // time went back (a new run): restart the search.
         }
-        while self.cursor + 1 < n && self.times[self.cursor + 1] <= t {
+        while self.cursor + 1 < n && reached(self.times[self.cursor + 1]) {
             self.cursor += 1;
         }
         let i = self.cursor;
@@ -278,7 +281,7 @@ impl InputSource for Recorded {
             return;
         }
         let b = &self.values[i + 1];
-        let s = (t - self.times[i]) / (self.times[i + 1] - self.times[i]);
+        let s = ((t - self.times[i]) / (self.times[i + 1] - self.times[i])).min(1.0);
         for ((o, &x), &y) in out.iter_mut().zip(a).zip(b) {
             *o = x + s * (y - x);
         }
