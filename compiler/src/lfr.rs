@@ -359,6 +359,57 @@ impl Lfr {
         })
     }
 
+    /// The LFR in centred variables `u_k` turned into one in `δ_k`, for
+    /// `u_k = (c_k + δ_k)/(1 + c_k δ_k)` (`coefficients`: the pairs `(k, c_k)`, `|c_k| < 1`;
+    /// the other parameters unchanged), the map of an off-centre parameter's δ to its
+    /// centred coordinate ([`crate::symbolic::Rational::in_centred_variables`]). Exact, and
+    /// every channel is kept. Writing `Δ_u = D₀ + S W` with `D₀ = diag(c)`, `S = diag(1 − c²)`
+    /// and `W = Δ (I + diag(c) Δ)⁻¹` (1 and 0 on the other channels), `D₀` is closed into
+    /// the LFR (`Q = (I − A D₀)⁻¹`: `A ← Q A`, `B ← Q B`, `C ← C (I + D₀ Q A)`,
+    /// `D ← D + C D₀ Q B`), `S` scales the rows of `A` and `B`, and
+    /// `W (I − A W)⁻¹ = Δ (I − (A − diag(c)) Δ)⁻¹` leaves `A − diag(c)`.
+    /// Fails when `I − A D₀` is singular: the LFR is ill posed at the nominal point.
+    pub fn with_bilinear_channels(&self, coefficients: &[(usize, f64)]) -> Result<Self, LfrError> {
+        use faer::linalg::solvers::DenseSolveCore;
+        let q = self.channels.len();
+        let coef: Vec<f64> = self
+            .channels
+            .iter()
+            .map(|k| {
+                coefficients
+                    .iter()
+                    .find(|(j, _)| j == k)
+                    .map_or(0.0, |(_, c)| *c)
+            })
+            .collect();
+        let d0 = Mat::from_fn(q, q, |i, j| if i == j { coef[i] } else { 0.0 });
+        let i_ad0 = Mat::<f64>::identity(q, q) - &self.a * &d0;
+        if q > 0 && reciprocal_condition(i_ad0.as_ref()) <= 1e-13 {
+            return Err(LfrError::IllPosed);
+        }
+        let qm = if q == 0 {
+            Mat::zeros(0, 0)
+        } else {
+            i_ad0.partial_piv_lu().inverse()
+        };
+        let qa = &qm * &self.a;
+        let qb = &qm * &self.b;
+        let c = &self.c * (Mat::<f64>::identity(q, q) + &d0 * &qa);
+        let d = &self.d + &self.c * &d0 * &qb;
+        let mut a = Mat::from_fn(q, q, |i, j| (1.0 - coef[i] * coef[i]) * qa[(i, j)]);
+        let b = Mat::from_fn(q, qb.ncols(), |i, j| (1.0 - coef[i] * coef[i]) * qb[(i, j)]);
+        for (i, ci) in coef.iter().enumerate() {
+            a[(i, i)] -= ci;
+        }
+        Ok(Self {
+            channels: self.channels.clone(),
+            a,
+            b,
+            c,
+            d,
+        })
+    }
+
     /// `[X Y]` (same number of rows).
     pub fn hcat(&self, other: &Self) -> Result<Self, LfrError> {
         if self.nrows() != other.nrows() {
@@ -635,6 +686,25 @@ mod tests {
     }
     fn at(x: &Lfr, d: &[f64]) -> f64 {
         x.eval(d).unwrap()[(0, 0)]
+    }
+
+    #[test]
+    fn bilinear_channels_map_the_centred_variable() {
+        // X(u, δ₁) = (2 + u)(1 − 3 u δ₁) with u = (c + δ₀)/(1 + c δ₀).
+        let u = p(0);
+        let x = s(2.0)
+            .add(&u)
+            .unwrap()
+            .mul(&s(1.0).sub(&u.mul(&p(1)).unwrap().scale(3.0)).unwrap())
+            .unwrap();
+        let c = -0.4;
+        let y = x.with_bilinear_channels(&[(0, c)]).unwrap();
+        assert_eq!(y.channels().len(), x.channels().len());
+        for d in [[-1.0, 1.0], [0.0, 0.0], [0.3, -0.6], [1.0, -1.0]] {
+            let uv = (c + d[0]) / (1.0 + c * d[0]);
+            let want = (2.0 + uv) * (1.0 - 3.0 * uv * d[1]);
+            assert!((at(&y, &d) - want).abs() < 1e-13, "{d:?}");
+        }
     }
 
     #[test]

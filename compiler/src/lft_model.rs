@@ -8,6 +8,13 @@
 //! the exact LFR inverse (channel inversion), then the structured reduction. An LFR
 //! `S = D + C Δ (I − A Δ)⁻¹ B` becomes the interconnection with Δ channels first:
 //! `z = A w + B [x; u]`, `[ẋ; y] = C w + D [x; u]`, `w = Δ z`.
+//!
+//! An off-centre parameter (bilinear δ map, `p = (p₀ + b δ)/(1 + c δ)`) is realised in its
+//! centred coordinate `u = (c + δ)/(1 + c δ)`, in which `p` is affine and the matrices are
+//! those of the same model with the range centred (the centred forms the entries carry,
+//! [`Rational::in_centred_variables`]); `u(δ)` is then put into the realisation exactly,
+//! channel for channel ([`Lfr::with_bilinear_channels`]), so that the Δ is the centred
+//! model's and `δ = −1, 0, 1` stay the lower bound, the nominal, the upper bound.
 
 use faer::Mat;
 use skychain_runtime::StateSpace;
@@ -16,7 +23,7 @@ use thiserror::Error;
 
 use crate::lfr::{Lfr, LfrError};
 use crate::mechanics::assembly::SecondOrderModel;
-use crate::symbolic::{Poly, Rational, realize_poly_matrix, realize_rational};
+use crate::symbolic::{Bilinear, Poly, Rational, realize_poly_matrix, realize_rational};
 
 /// Rank tolerance of the final structured reduction.
 const REDUCE_TOL: f64 = 1e-12;
@@ -94,6 +101,26 @@ fn hcat_rows(blocks: &[&Vec<Vec<Rational>>], nrows: usize, widths: &[usize]) -> 
     rows
 }
 
+/// The bilinear factors (off-centre parameters, one per δ) met in `mats`.
+fn bilinear_factors<'a>(mats: impl IntoIterator<Item = &'a Vec<Vec<Rational>>>) -> Vec<Bilinear> {
+    let mut out: Vec<Bilinear> = Vec::new();
+    for e in mats.into_iter().flatten().flatten() {
+        for f in e.bilinear_factors() {
+            if !out.iter().any(|g| g.var == f.var) {
+                out.push(*f);
+            }
+        }
+    }
+    out
+}
+
+/// `x` in the centred variables `u_k` of the given factors ([`Rational::in_centred_variables`]).
+fn in_centred_variables(x: &[Vec<Rational>], factors: &[Bilinear]) -> Vec<Vec<Rational>> {
+    x.iter()
+        .map(|r| r.iter().map(|e| e.in_centred_variables(factors)).collect())
+        .collect()
+}
+
 /// The coordinates the state keeps: all but the *ignorable* ones, whose position and rate
 /// appear in no restoring force, no damping and no output (the free translation of a
 /// floating chain). Their states drive nothing: the rows of the other states' derivatives
@@ -137,7 +164,6 @@ pub fn realize(
             .collect()
     };
 
-    let mass = realize_rational_matrix(&model.mass)?;
     let rhs = hcat_rows(
         &[
             &neg(&cols(&model.stiffness)),
@@ -147,14 +173,6 @@ pub fn realize(
         n,
         &[nk, nk, m],
     );
-    // Rows of M⁻¹ [−K −C B] for the kept coordinates only.
-    let select = Lfr::constant(Mat::from_fn(nk, n, |i, j| {
-        f64::from(u8::from(j == keep[i]))
-    }));
-    let accel = select.mul(&mass.inverse()?.mul(&realize_rational_matrix(&rhs)?)?)?;
-    let top = Lfr::constant(Mat::from_fn(nk, 2 * nk + m, |i, j| {
-        f64::from(u8::from(j == nk + i))
-    }));
     let out_rows = hcat_rows(
         &[&cols(&model.output_position), &cols(&model.output_rate)],
         p,
@@ -167,12 +185,42 @@ pub fn realize(
             r
         })
         .collect();
+    // Off-centre parameters: realise in their centred variables `u_k` (their values affine,
+    // the matrices those of the same model with these parameters centred), then put
+    // `u_k(δ_k)` into the realisation ([`Lfr::with_bilinear_channels`], which keeps every
+    // channel): the Δ size of the centred model.
+    let factors = bilinear_factors([&model.mass, &rhs, &out_rows]);
+    let (mass, rhs, out_rows) = if factors.is_empty() {
+        (model.mass.clone(), rhs, out_rows)
+    } else {
+        (
+            in_centred_variables(&model.mass, &factors),
+            in_centred_variables(&rhs, &factors),
+            in_centred_variables(&out_rows, &factors),
+        )
+    };
+
+    let mass = realize_rational_matrix(&mass)?;
+    // Rows of M⁻¹ [−K −C B] for the kept coordinates only.
+    let select = Lfr::constant(Mat::from_fn(nk, n, |i, j| {
+        f64::from(u8::from(j == keep[i]))
+    }));
+    let accel = select.mul(&mass.inverse()?.mul(&realize_rational_matrix(&rhs)?)?)?;
+    let top = Lfr::constant(Mat::from_fn(nk, 2 * nk + m, |i, j| {
+        f64::from(u8::from(j == nk + i))
+    }));
     let outputs = if p == 0 {
         Lfr::constant(Mat::zeros(0, 2 * nk + m))
     } else {
         realize_rational_matrix(&out_rows)?
     };
     let s = top.vcat(&accel)?.vcat(&outputs)?.reduce(REDUCE_TOL);
+    let s = if factors.is_empty() {
+        s
+    } else {
+        let c: Vec<(usize, f64)> = factors.iter().map(|f| (f.var, f.c)).collect();
+        s.with_bilinear_channels(&c)?
+    };
 
     let naive = naive_repetitions(model, parameters.len())?;
     let kept_names: Vec<String> = keep.iter().map(|&j| model.coordinates[j].clone()).collect();

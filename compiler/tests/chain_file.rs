@@ -223,3 +223,31 @@ fn joint_points_that_do_not_meet_are_a_diagnostic() {
         "{err}"
     );
 }
+
+#[test]
+fn a_bifilar_straight_onto_a_z_joint_names_the_coordinates_without_inertia() {
+    // The bi-filar's twist and the pivot's z rotation turn the gondola alike; their
+    // difference turns only the massless port between them: M is singular.
+    let text = format!(
+        "{HEAD}bifilar ladder {{\n    length = 2 m\n    top_radius = 0.3 m\n    bottom_radius = 0.3 m\n    mass = 1 kg\n    inertia = diag(1, 1, 0.1) kg*m^2\n}}\nbody gondola {{\n    mass = 100 kg\n    inertia = diag(50, 50, 30) kg*m^2\n    cog = [0, 0, -3] m\n    point pivot = [0, 0, -2] m\n}}\njoint hang {{\n    from = ground.hook\n    to = ladder.top\n    axes = [x, y]\n}}\njoint pivot {{\n    from = ladder.bottom\n    to = gondola.pivot\n    axes = [x, y, z]\n}}\n"
+    );
+    let err = lowering_errors(&text);
+    assert!(
+        err.contains("E0909")
+            && err.contains("`ladder.twist`")
+            && err.contains("`pivot.rz`")
+            && err.contains("no inertia")
+            && err.contains("bad.chain:")
+            && err.contains("put a body with inertia between the bi-filar and the joint"),
+        "{err}"
+    );
+    // With a head between them, the same chain assembles.
+    let head = text
+        .replace(
+            "joint pivot {\n    from = ladder.bottom",
+            "body head {\n    mass = 5 kg\n    inertia = diag(1, 1, 1) kg*m^2\n    cog = [0, 0, -2.1] m\n    point top = [0, 0, -2] m\n    point pivot = [0, 0, -2.2] m\n}\njoint neck {\n    from = ladder.bottom\n    to = head.top\n    axes = [x, y]\n}\njoint pivot {\n    from = head.pivot",
+        )
+        .replace("point pivot = [0, 0, -2] m\n}", "point pivot = [0, 0, -2.2] m\n}")
+        .replace("cog = [0, 0, -3] m", "cog = [0, 0, -3.2] m");
+    assert_eq!(lowering_errors(&head), "");
+}

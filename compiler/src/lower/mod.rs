@@ -75,6 +75,86 @@ fn assembly_diagnostic(module: &Module, e: &AssemblyError, fallback: Span) -> Di
         .hint(hint)
 }
 
+/// Relative singular value (of the mass matrix scaled to a unit diagonal) under which a
+/// combination of coordinates has no inertia.
+const ZERO_INERTIA_TOL: f64 = 1e-10;
+
+/// The coordinates of a combination without inertia, if the nominal mass matrix (scaled to a
+/// unit diagonal, so that a small body beside a balloon still counts) is singular: as a
+/// diagnostic on the first joint or bi-filar they belong to. The typical cause is a bi-filar
+/// whose bottom port carries a joint about z directly: the bi-filar's twist and the joint's
+/// z rotation then turn the same bodies, and their difference turns only the massless port.
+fn zero_inertia(module: &Module, model: &SecondOrderModel<Rational>) -> Option<Diagnostic> {
+    let n = model.coordinates.len();
+    if n == 0 {
+        return None;
+    }
+    let m0 = faer::Mat::from_fn(n, n, |i, j| model.mass[i][j].at_nominal());
+    let diag: Vec<f64> = (0..n).map(|i| m0[(i, i)]).collect();
+    let null: Vec<usize> = if let Some(i) = diag.iter().position(|d| !(d.is_finite() && *d > 0.0)) {
+        vec![i]
+    } else {
+        let scaled = faer::Mat::from_fn(n, n, |i, j| m0[(i, j)] / (diag[i] * diag[j]).sqrt());
+        let svd = scaled.svd().ok()?;
+        let s = svd.S().column_vector();
+        let (hi, lo) = (s[0], s[n - 1]);
+        if lo > ZERO_INERTIA_TOL * hi {
+            return None;
+        }
+        let v = svd.V().col(n - 1);
+        let top = (0..n).map(|i| v[i].abs()).fold(0.0, f64::max);
+        (0..n).filter(|&i| v[i].abs() > 0.1 * top).collect()
+    };
+    let names: Vec<&str> = null
+        .iter()
+        .map(|&i| model.coordinates[i].as_str())
+        .collect();
+    // The joints and bi-filars the coordinates belong to, each with its coordinates.
+    let mut owners: Vec<(Span, Vec<&str>)> = Vec::new();
+    for c in &names {
+        let owner = c.rsplit_once('.').map_or(*c, |(e, _)| e);
+        let Some(span) = entity_span(module, owner) else {
+            continue;
+        };
+        match owners.iter_mut().find(|(s, _)| *s == span) {
+            Some((_, cs)) => cs.push(c),
+            None => owners.push((span, vec![c])),
+        }
+    }
+    let quoted = |cs: &[&str]| {
+        cs.iter()
+            .map(|c| format!("`{c}`"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let list = quoted(&names);
+    let twist_and_z =
+        names.iter().any(|c| c.ends_with(".twist")) && names.iter().any(|c| c.ends_with(".rz"));
+    let hint = if twist_and_z {
+        "a bi-filar's twist and a z axis of the joint below it turn the same bodies: put a body with inertia between the bi-filar and the joint (as a pivot head), or remove the joint's z axis"
+    } else {
+        "every coordinate must move some mass or inertia: give the element below it a positive mass and inertia, or remove the joint axis"
+    };
+    let message = if names.len() == 1 {
+        format!(
+            "coordinate {list} has no inertia: the mass matrix is singular at the nominal point"
+        )
+    } else {
+        format!(
+            "coordinates {list} together have no inertia (a combination of them moves nothing with mass): the mass matrix is singular at the nominal point"
+        )
+    };
+    let mut owners = owners.into_iter();
+    let (span, first) = owners.next()?;
+    let mut d = Diagnostic::error("E0909", message, span)
+        .label(format!("{}: a coordinate without inertia", quoted(&first)))
+        .hint(hint);
+    for (span, cs) in owners {
+        d = d.with(span, format!("{}: turns the same bodies", quoted(&cs)));
+    }
+    Some(d)
+}
+
 /// The mechanics of a checked module: parameters, the symbolic second-order model and
 /// the direct numeric path.
 pub struct Mechanics<'m> {
@@ -85,7 +165,8 @@ pub struct Mechanics<'m> {
 }
 
 impl<'m> Mechanics<'m> {
-    /// Lowers and assembles the module's chain.
+    /// Lowers and assembles the module's chain. A mass matrix singular at the nominal
+    /// point is a diagnostic naming the coordinates that move nothing with inertia.
     pub fn new(module: &'m Module) -> Result<Self, Vec<Diagnostic>> {
         let parameters = Parameters::new(module)?;
         let symbolic = assemble_in(
@@ -95,6 +176,9 @@ impl<'m> Mechanics<'m> {
                 tunables: &[],
             },
         )?;
+        if let Some(d) = zero_inertia(module, &symbolic) {
+            return Err(vec![d]);
+        }
         Ok(Self {
             module,
             parameters,

@@ -14,7 +14,7 @@ use thiserror::Error;
 use skychain_runtime::uncertain::{UncertainParameter, normalisation_coefficients};
 
 use super::poly::Poly;
-use super::rational::Rational;
+use super::rational::{Bilinear, Rational};
 
 /// Why a parameter's range cannot be normalised.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -106,11 +106,32 @@ impl ParamMap {
     }
 
     /// The physical value `p(δ)`. Fails for an angle parameter (see [`Self::sin`]).
+    ///
+    /// Off-centre, the value remembers its denominator `1 + c δ` (a [`Bilinear`] factor),
+    /// so that the expressions built from it cancel that factor, and what it hides, as the
+    /// same expressions of a centred parameter would (see [`Rational`]), and the
+    /// realisation works in the centred variable. A `c` at the rounding level of a
+    /// symmetric range written with `±` (`2 m ± 0.01 m` gives `c ≈ 1e-14`, above the runtime's
+    /// `1e-14` cut) keeps the plain quotient, so that such models realise as before.
     pub fn value(&self) -> Result<Rational, ParamMapError> {
         if self.param.angle {
             return Err(ParamMapError::AngleValue);
         }
-        Ok(self.mapped())
+        let (nom, lo, hi) = self.param.mapped_range();
+        let (p0, b, c) = normalisation_coefficients(nom, lo, hi);
+        if c.abs() <= rounding_level(nom, lo, hi) {
+            return Ok(self.mapped());
+        }
+        let num = Poly::constant(p0).add(&Poly::var(self.index).scale(b));
+        // What the same range centred gives (`Self::mapped` with the nominal at 0.5 (lo + hi),
+        // as the checker sets it), in the centred variable u = (c + δ)/(1 + c δ).
+        let centred =
+            Poly::constant(0.5 * (lo + hi)).add(&Poly::var(self.index).scale((hi - lo) / 2.0));
+        Ok(Rational::bilinear(
+            num,
+            Bilinear { var: self.index, c },
+            centred,
+        ))
     }
 
     /// `tan(θ/2)` for an angle parameter, `tan(p/2)` is not rational otherwise.
@@ -165,6 +186,13 @@ impl ParamMap {
     pub fn to_delta(&self, physical: f64) -> f64 {
         self.param.to_delta(physical)
     }
+}
+
+/// The size of the rounding error of `c = (2 nom − hi − lo)/(hi − lo)` (a few ulps of the
+/// bounds, relative to the width): a smaller `|c|` is a centred range computed in floating
+/// point, not an off-centre nominal.
+fn rounding_level(nom: f64, lo: f64, hi: f64) -> f64 {
+    8.0 * f64::EPSILON * nom.abs().max(lo.abs()).max(hi.abs()) / (hi - lo)
 }
 
 #[cfg(test)]

@@ -230,6 +230,18 @@ impl Poly {
             .sum()
     }
 
+    /// The polynomial without its terms of magnitude at most `abs_tol` (rounding residues).
+    pub fn without_terms_below(&self, abs_tol: f64) -> Self {
+        Self {
+            terms: self
+                .terms
+                .iter()
+                .filter(|(_, c)| c.abs() > abs_tol)
+                .map(|(m, &c)| (m.clone(), c))
+                .collect(),
+        }
+    }
+
     /// Splits `self = p₀ + δ_k · q` with `p₀` free of `δ_k`: returns `(p₀, q)`.
     pub fn split_var(&self, k: usize) -> (Self, Self) {
         let mut p0 = Self::zero();
