@@ -7,17 +7,10 @@
 //! maximum over a dense logarithmic grid refined by golden-section search around its peaks.
 //! Also: the JSON keys, seeded sampling, and FIREBall's closed loop with K2.
 
-use std::process::{Command, Output};
-
 use faer::c64;
 
-fn skychain(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_skychain"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the skychain binary runs")
-}
+mod common;
+use common::{floats, skychain};
 
 fn analyze_json(args: &[&str]) -> serde_json::Value {
     let mut all = vec!["analyze"];
@@ -30,14 +23,6 @@ fn analyze_json(args: &[&str]) -> serde_json::Value {
         String::from_utf8_lossy(&out.stderr)
     );
     serde_json::from_slice(&out.stdout).expect("one JSON object")
-}
-
-fn numbers(v: &serde_json::Value) -> Vec<f64> {
-    v.as_array()
-        .expect("an array")
-        .iter()
-        .map(|x| x.as_f64().expect("a number"))
-        .collect()
 }
 
 /// Polynomial with descending coefficients at `s`.
@@ -142,7 +127,7 @@ fn sup(g: impl Fn(f64) -> f64) -> f64 {
 fn single_axis_gammas_match_an_independent_block_by_block_evaluation() {
     let json = analyze_json(&["tests/models/run/single_axis.chain"]);
     assert_eq!(json["stable_nominal"], true);
-    let ours = numbers(&json["gamma_nominal"]);
+    let ours = floats(&json["gamma_nominal"]);
     assert_eq!(ours.len(), 3);
     for (r, &got) in ours.iter().enumerate() {
         let want = sup(|w| single_axis_gains(w)[r]);
@@ -182,10 +167,7 @@ fn json_keys_and_seeded_samples() {
         assert!(a.get(key).is_some(), "missing key {key}");
     }
     assert_eq!(a["samples"], 6);
-    let (nominal, max) = (
-        numbers(&a["gamma_nominal"]),
-        numbers(&a["gamma_sampled_max"]),
-    );
+    let (nominal, max) = (floats(&a["gamma_nominal"]), floats(&a["gamma_sampled_max"]));
     assert!(nominal.iter().zip(&max).all(|(n, m)| m >= n));
     let b = analyze_json(&[
         "tests/models/run/single_axis.chain",
@@ -232,7 +214,7 @@ fn fireball_with_k2_is_stable_with_the_published_order_of_gains() {
     let json = analyze_json(&["models/fireball.chain", "--samples", "4"]);
     assert_eq!(json["stable_nominal"], true);
     assert_eq!(json["stable_fraction"], 1.0);
-    let g = numbers(&json["gamma_nominal"]);
+    let g = floats(&json["gamma_nominal"]);
     // The paper's K2: 0.89, 0.87, 0.85 with FIREBall's own chain; ours is reconstructed
     // (see the issue note): each γ below 1 at nominal, within 20 % of the paper's.
     for (got, paper) in g.iter().zip([0.89, 0.87, 0.85]) {

@@ -1,19 +1,9 @@
 //! `skychain check` and `skychain fmt`: exit codes and where their output goes.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::PathBuf;
 
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn skychain(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_skychain"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("skychain runs")
-}
+mod common;
+use common::{root, skychain};
 
 #[test]
 fn check_accepts_the_models_with_one_line_each() {

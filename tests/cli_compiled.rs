@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{json, root, scratch};
+use common::{json, json_env, root, scratch};
 
 /// A copy of `models/fireball.chain` and its import in a scratch directory, the root file's
 /// text passed through `edit`.
@@ -23,7 +23,7 @@ fn copy_of_fireball(name: &str, edit: impl Fn(String) -> String) -> std::path::P
 }
 
 fn compiled_module(path: &str) -> serde_json::Value {
-    let v = json(&["check", path, "--json"], &[]);
+    let v = json(&["check", path, "--json"]);
     v["files"][0]["compiled"].clone()
 }
 
@@ -48,7 +48,7 @@ fn a_compiled_model_is_recognised_by_its_texts_not_its_path() {
         compiled_module("models/examples/pointing_loop.chain"),
         serde_json::Value::Null
     );
-    let forced = json(
+    let forced = json_env(
         &["check", "models/fireball.chain", "--json"],
         &[("SKYCHAIN_INTERPRET", "1")],
     );
@@ -70,8 +70,8 @@ fn generated_and_interpreted_closed_loops_give_the_same_gammas() {
         "2",
         "--json",
     ];
-    let generated = json(&args, &[]);
-    let interpreted = json(&args, &[("SKYCHAIN_INTERPRET", "1")]);
+    let generated = json(&args);
+    let interpreted = json_env(&args, &[("SKYCHAIN_INTERPRET", "1")]);
     for key in [
         "gamma_nominal",
         "gamma_sampled_max",

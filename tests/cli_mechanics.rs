@@ -4,15 +4,9 @@
 //! (`tests/snapshots/fireball.lft.txt`; `UPDATE_EXPECT=1` rewrites it after a reviewed change).
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn skychain(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_skychain"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the skychain binary runs")
-}
+mod common;
+use common::skychain;
 
 #[test]
 fn fireball_modes_hit_the_published_frequencies() {

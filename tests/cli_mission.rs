@@ -1,46 +1,17 @@
 //! The second mission, `models/ldb.chain` (a long-duration balloon with a short flight train
 //! and a gimballed telescope, sharing FIREBall's requirement weights through
 //! `models/common/pointing.chain`), end to end through the CLI with no mission-specific Rust:
-//! `check`, `modes`, `lft`, `analyze`, a short `tune` and `simulate`. The ranges asserted are
-//! the figures measured when the mission was written, with some slack. `robust` is left out:
-//! its lower-bound search takes more than ten minutes on this 116-state closed loop.
+//! `check`, `modes`, `lft`, `analyze`, a short `tune`, `simulate` and `robust`'s worst-case
+//! search (without the certified upper bound and the stability margin, which take more
+//! than ten minutes on this 116-state closed loop). The ranges asserted are the figures
+//! measured when the mission was written, with some slack.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::PathBuf;
 
-use serde_json::Value;
+mod common;
+use common::{floats, json, skychain};
 
 const MODEL: &str = "models/ldb.chain";
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn skychain(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_skychain"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("the skychain binary runs")
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = skychain(args);
-    assert!(
-        out.status.success(),
-        "skychain {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("one JSON object")
-}
-
-fn numbers(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .expect("an array")
-        .iter()
-        .map(|x| x.as_f64().expect("a finite number"))
-        .collect()
-}
 
 fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("skychain-cli-mission-{}", std::process::id()));
@@ -133,8 +104,8 @@ fn analyze_a_few_samples() {
     );
     assert_eq!(v["stable_nominal"], true);
     assert_eq!(v["stable_fraction"].as_f64(), Some(1.0));
-    let nominal = numbers(&v["gamma_nominal"]);
-    let sampled = numbers(&v["gamma_sampled_max"]);
+    let nominal = floats(&v["gamma_nominal"]);
+    let sampled = floats(&v["gamma_sampled_max"]);
     in_range(
         "γ pointing",
         nominal[0],
@@ -186,8 +157,8 @@ fn short_tune_improves_the_objective() {
     ]);
     let st = &v["stages"][0];
     assert_eq!(st["stable"], true, "{st}");
-    let nominal = numbers(&st["gamma_nominal"]);
-    let gamma = numbers(&st["gamma"]);
+    let nominal = floats(&st["gamma_nominal"]);
+    let gamma = floats(&st["gamma"]);
     assert!(
         nominal[0] <= NOMINAL[0] + 1e-9,
         "tuned nominal γ {} vs initial {}",
@@ -212,7 +183,7 @@ fn short_tune_improves_the_objective() {
     let a = json(&["analyze", out_str, "--samples", "0", "--json"]);
     let _ = std::fs::remove_dir_all(out_path.parent().expect("temp dir"));
     assert_eq!(a["stable_nominal"], true);
-    let again = numbers(&a["gamma_nominal"]);
+    let again = floats(&a["gamma_nominal"]);
     for (x, y) in again.iter().zip(&nominal) {
         assert!((x - y).abs() <= 1e-6 * y, "analyze γ {x} vs tuned {y}");
     }
@@ -230,8 +201,8 @@ fn simulate_gives_a_finite_rpe() {
         "5",
         "--json",
     ]);
-    let rpe = numbers(&v["rpe_arcsec"]);
-    let ape = numbers(&v["ape_arcsec"]);
+    let rpe = floats(&v["rpe_arcsec"]);
+    let ape = floats(&v["ape_arcsec"]);
     assert_eq!(rpe.len(), 3);
     for (r, a) in rpe.iter().zip(&ape) {
         assert!(r.is_finite() && *r > 0.0 && a.is_finite(), "{v}");

@@ -2,14 +2,9 @@
 //! JSON keys, and bad input files (clear message, non-zero exit, never a panic).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn skychain(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_skychain"))
-        .args(args)
-        .output()
-        .expect("the skychain binary runs")
-}
+mod common;
+use common::skychain;
 
 fn reference_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("runtime/tests/data/hinf")

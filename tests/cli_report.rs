@@ -6,14 +6,10 @@
 //! in headless Chromium is an ignored test (it needs the `chromium` package).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn skychain(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_skychain"))
-        .args(args)
-        .output()
-        .expect("the skychain binary runs")
-}
+mod common;
+use common::skychain;
 
 fn model(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(path)

@@ -5,29 +5,14 @@
 //! exit).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn skychain(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_skychain"))
-        .args(args)
-        .output()
-        .expect("the skychain binary runs")
-}
+mod common;
+use common::{json, skychain};
 
 fn model(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/models/run")
         .join(name)
-}
-
-fn json(args: &[&str]) -> serde_json::Value {
-    let out = skychain(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("one JSON object")
 }
 
 fn f(v: &serde_json::Value) -> f64 {

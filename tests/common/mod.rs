@@ -26,7 +26,12 @@ pub fn skychain(args: &[&str]) -> Output {
 }
 
 /// The one JSON object a successful `skychain ARGS…` prints (the command must succeed).
-pub fn json(args: &[&str], env: &[(&str, &str)]) -> serde_json::Value {
+pub fn json(args: &[&str]) -> serde_json::Value {
+    json_env(args, &[])
+}
+
+/// [`json`] with extra environment variables.
+pub fn json_env(args: &[&str], env: &[(&str, &str)]) -> serde_json::Value {
     let out = skychain_env(args, env);
     assert!(
         out.status.success(),
@@ -34,7 +39,26 @@ pub fn json(args: &[&str], env: &[(&str, &str)]) -> serde_json::Value {
         args.join(" "),
         String::from_utf8_lossy(&out.stderr)
     );
+    output_json(&out)
+}
+
+/// The one JSON object on the output's stdout.
+pub fn output_json(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
+}
+
+/// The numbers of a JSON array.
+pub fn floats(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .expect("an array")
+        .iter()
+        .map(|x| x.as_f64().expect("a number"))
+        .collect()
 }
 
 /// A fresh, empty directory under the system's temporary directory, unique to `name` and

@@ -1,6 +1,7 @@
-//! Lowering of the checked IR's mechanics to a [`Chain`]: in plain numbers at given
-//! physical parameter values (the direct model), or in exact rational functions of the
-//! normalised uncertain parameters δ (the model the LFT is realised from).
+//! Lowering of the checked IR's mechanics to a [`Chain`](crate::mechanics::chain::Chain):
+//! in plain numbers at given physical parameter values (the direct model), or in exact
+//! rational functions of the normalised uncertain parameters δ (the model the LFT is
+//! realised from).
 //!
 //! Semantics added here (the checker does not interpret the topology):
 //! - The root is the body with `dynamics = forward` (free-floating) or `fixed` (the ground).
