@@ -319,11 +319,7 @@ impl Checker<'_> {
         else {
             return;
         };
-        if self
-            .decls
-            .get(name.name.as_str())
-            .is_none_or(|d| d.stmt != stmt)
-        {
+        if !self.is_decl(stmt) {
             return;
         }
         let mut ins = Vec::new();

@@ -13,11 +13,7 @@ impl Checker<'_> {
         let StmtKind::Stage { name, items } = &stmts[stmt].kind else {
             return;
         };
-        if self
-            .decls
-            .get(name.name.as_str())
-            .is_none_or(|d| d.stmt != stmt)
-        {
+        if !self.is_decl(stmt) {
             return;
         }
         let mut out: Vec<StageItem> = Vec::new();
