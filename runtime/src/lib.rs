@@ -14,6 +14,7 @@
 
 pub mod analysis;
 pub mod compiled;
+pub mod eig;
 pub mod error;
 pub mod fit;
 pub mod freqresp;

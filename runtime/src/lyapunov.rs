@@ -95,13 +95,7 @@ pub(crate) fn spectral_abscissa(a: MatRef<'_, f64>) -> Result<f64, LtiError> {
     if a.nrows() == 0 {
         return Ok(f64::NEG_INFINITY);
     }
-    let ev = a
-        .to_owned()
-        .eigenvalues()
-        .map_err(|e| LtiError::Decomposition {
-            algorithm: "eigenvalues of A".into(),
-            detail: format!("{e:?}"),
-        })?;
+    let ev = crate::eig::real_eigenvalues(a, "A")?;
     Ok(ev.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max))
 }
 

@@ -247,13 +247,7 @@ pub fn variance_from_system(
     }
     let ev = FrequencyEvaluator::new(sys)?;
     let poles = if sys.nstates() > 0 {
-        sys.a()
-            .to_owned()
-            .eigenvalues()
-            .map_err(|e| LtiError::Decomposition {
-                algorithm: "eigenvalues of A".into(),
-                detail: format!("{e:?}"),
-            })?
+        crate::eig::real_eigenvalues(sys.a(), "A")?
     } else {
         Vec::new()
     };

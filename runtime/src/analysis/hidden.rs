@@ -81,10 +81,7 @@ fn hides_only_stable_or_zero_poles(
     let block = Mat::from_fn(dropped.len(), dropped.len(), |r, c| {
         a[(dropped[r], dropped[c])]
     });
-    let eigs = block.eigenvalues().map_err(|e| LtiError::Decomposition {
-        algorithm: "eigenvalues of the structurally hidden block".into(),
-        detail: format!("{e:?}"),
-    })?;
+    let eigs = crate::eig::real_eigenvalues(block.as_ref(), "the structurally hidden block")?;
     Ok(eigs
         .iter()
         .all(|z| z.re < -1e-12 * scale || z.norm() <= tol.sqrt() * scale))

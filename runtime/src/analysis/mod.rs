@@ -126,13 +126,7 @@ pub(crate) fn numerical_rank(s: &[f64], tol_abs: f64) -> usize {
 
 /// Eigenvalues of a real square matrix (complex pairs are exact conjugates).
 pub(crate) fn eigenvalues(a: MatRef<'_, f64>, context: &str) -> Result<Vec<c64>, LtiError> {
-    if a.nrows() == 0 {
-        return Ok(Vec::new());
-    }
-    a.eigenvalues().map_err(|e| LtiError::Decomposition {
-        algorithm: format!("eigenvalues ({context})"),
-        detail: format!("{e:?}"),
-    })
+    crate::eig::real_eigenvalues(a, context)
 }
 
 #[cfg(test)]

@@ -67,10 +67,7 @@ pub(crate) fn eigenvalues(m: &Mat<f64>, what: &str) -> Result<Vec<c64>, LtiError
                 .collect());
         }
     }
-    m.eigenvalues().map_err(|e| LtiError::Decomposition {
-        algorithm: format!("eigenvalues of {what}"),
-        detail: format!("{e:?}"),
-    })
+    crate::eig::real_eigenvalues(m.as_ref(), what)
 }
 
 /// The data of the level-set test for one (equilibrated) system.

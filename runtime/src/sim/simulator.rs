@@ -128,10 +128,9 @@ fn modal_form(sys: &DiscreteSystem) -> (Option<(Modal, Mat<f64>)>, Option<f64>) 
     if n == 0 {
         return (None, None);
     }
-    let Ok(evd) = sys.ad.eigen() else {
+    let Ok((s, u)) = crate::eig::real_eigen(sys.ad.as_ref(), "the discrete A") else {
         return (None, None);
     };
-    let (u, s) = (evd.U(), evd.S().column_vector());
     let ad_norm = sys.ad.norm_l2();
     // Per eigenvector, ‖A_d w − λ w‖ ≤ this (‖w‖ = 1): a backward-stable eigensolver gives
     // about n ε ‖A_d‖; eigenvectors of clustered eigenvalues may need refining.

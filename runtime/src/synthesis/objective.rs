@@ -94,7 +94,7 @@ fn abscissa_skipping(a: MatRef<'_, f64>, skip_zero: bool) -> Result<f64, Synthes
     if a.nrows() == 0 {
         return Ok(f64::NEG_INFINITY);
     }
-    let ev = a.eigenvalues().map_err(eig_err)?;
+    let ev = crate::eig::real_eigenvalues(a, "closed-loop A")?;
     let scale = modulus_scale(&ev);
     let alpha = ev
         .iter()
@@ -119,9 +119,8 @@ fn abscissa_with_gradient_skipping(
     skip_zero: bool,
 ) -> Result<(f64, Mat<f64>), SynthesisError> {
     let n = a.nrows();
-    let e = a.eigen().map_err(eig_err)?;
-    let s = e.S().column_vector();
-    let all: Vec<c64> = (0..n).map(|i| s[i]).collect();
+    let (s, u) = crate::eig::real_eigen(a, "closed-loop A")?;
+    let all: Vec<c64> = s.clone();
     let scale = modulus_scale(&all);
     let candidates: Vec<usize> = (0..n)
         .filter(|&i| !skipped(s[i], skip_zero, scale))
@@ -138,13 +137,12 @@ fn abscissa_with_gradient_skipping(
         })
         .ok_or_else(|| eig_err("empty matrix"))?;
     let lambda = s[k];
-    let x: Col<c64> = e.U().col(k).to_owned();
-    let et = a.transpose().to_owned().eigen().map_err(eig_err)?;
-    let st = et.S().column_vector();
+    let x: Col<c64> = u.col(k).to_owned();
+    let (st, ut) = crate::eig::real_eigen(a.transpose(), "closed-loop Aᵀ")?;
     let kt = (0..n)
         .min_by(|&i, &j| (st[i] - lambda).norm().total_cmp(&(st[j] - lambda).norm()))
         .ok_or_else(|| eig_err("empty matrix"))?;
-    let w: Col<c64> = et.U().col(kt).to_owned();
+    let w: Col<c64> = ut.col(kt).to_owned();
     let mut den = c64::new(0.0, 0.0);
     for i in 0..n {
         den += w[i] * x[i];
@@ -529,7 +527,7 @@ impl TuningProblem {
             .map(|p| {
                 let cl = self.close(p, theta)?;
                 let poles = if cl.ncl > 0 {
-                    cl.a().eigenvalues().map_err(eig_err)?
+                    crate::eig::real_eigenvalues(cl.a(), "closed-loop A")?
                 } else {
                     Vec::new()
                 };

@@ -308,12 +308,10 @@ fn roots(coeffs: &[f64]) -> Result<Vec<faer::c64>, SynthesisError> {
             0.0
         }
     });
-    comp.eigenvalues().map_err(|e| {
-        SynthesisError::Lti(LtiError::Decomposition {
-            algorithm: "eigenvalues (roots of a tunable denominator)".into(),
-            detail: format!("{e:?}"),
-        })
-    })
+    Ok(crate::eig::real_eigenvalues(
+        comp.as_ref(),
+        "roots of a tunable denominator",
+    )?)
 }
 
 /// Companion realisation of `num/den` (monic `den` of length `n + 1`, `num` of length

@@ -1,0 +1,232 @@
+//! The eigenvalues of dense general matrices: the one route every module takes to faer's
+//! QR algorithm.
+//!
+//! faer 0.24.4's blocked multishift QR (used from dimension 75 up) loops without end on
+//! some matrices, inside its aggressive early deflation: a 141 × 141 FIREBall closed loop
+//! (`tests/data/faer_aed_hang_141.txt`) never returns. Its unblocked Francis double-shift
+//! QR solves the same matrix in 8 ms, stops after `30 · max(10, n)` iterations with an
+//! error if it does not converge, and was only 15 % slower than the blocked code on the
+//! 282 × 282 Hamiltonians of the same tuning. So the unblocked code is used at every size.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::evd::{self, ComputeEigenvectors, EvdParams};
+use faer::{Auto, Mat, MatRef, Spec, c64};
+
+use crate::LtiError;
+
+/// faer's eigenvalue parameters with the blocked Schur code switched off.
+fn params<T: faer::traits::ComplexField>() -> Spec<EvdParams, T> {
+    let mut p: EvdParams = <EvdParams as Auto<T>>::auto();
+    p.schur.blocking_threshold = usize::MAX;
+    p.into()
+}
+
+fn decomposition(context: &str, e: evd::EvdError) -> LtiError {
+    LtiError::Decomposition {
+        algorithm: format!("eigenvalues ({context})"),
+        detail: format!("{e:?}"),
+    }
+}
+
+/// Eigenvalues of a real square matrix, in the order of its real Schur form (complex
+/// pairs are exact conjugates). `context` names the matrix in the error.
+pub fn real_eigenvalues(a: MatRef<'_, f64>, context: &str) -> Result<Vec<c64>, LtiError> {
+    let n = a.nrows();
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    if !a.is_all_finite() {
+        return Err(LtiError::NonFinite {
+            context: format!("eigenvalues ({context})"),
+        });
+    }
+    let par = faer::get_global_parallelism();
+    let mut re = faer::diag::Diag::<f64>::zeros(n);
+    let mut im = faer::diag::Diag::<f64>::zeros(n);
+    let spec = params::<f64>();
+    let req = evd::evd_scratch::<f64>(
+        n,
+        ComputeEigenvectors::No,
+        ComputeEigenvectors::No,
+        par,
+        spec,
+    );
+    let mut buf = MemBuffer::new(req);
+    evd::evd_real(
+        a,
+        re.as_mut(),
+        im.as_mut(),
+        None,
+        None,
+        par,
+        MemStack::new(&mut buf),
+        spec,
+    )
+    .map_err(|e| decomposition(context, e))?;
+    Ok(re
+        .column_vector()
+        .iter()
+        .zip(im.column_vector().iter())
+        .map(|(&r, &i)| c64::new(r, i))
+        .collect())
+}
+
+/// Eigenvalues and right eigenvectors of a real square matrix: `(λ, V)` with
+/// `A V[:, k] = λ_k V[:, k]` (complex; a conjugate pair has conjugate vectors, each of unit
+/// 2-norm as faer normalises them). `context` names the matrix in the error.
+pub fn real_eigen(a: MatRef<'_, f64>, context: &str) -> Result<(Vec<c64>, Mat<c64>), LtiError> {
+    let n = a.nrows();
+    if n == 0 {
+        return Ok((Vec::new(), Mat::zeros(0, 0)));
+    }
+    if !a.is_all_finite() {
+        return Err(LtiError::NonFinite {
+            context: format!("eigenvectors ({context})"),
+        });
+    }
+    let par = faer::get_global_parallelism();
+    let mut re = faer::diag::Diag::<f64>::zeros(n);
+    let mut im = faer::diag::Diag::<f64>::zeros(n);
+    let mut u = Mat::<f64>::zeros(n, n);
+    let spec = params::<f64>();
+    let req = evd::evd_scratch::<f64>(
+        n,
+        ComputeEigenvectors::No,
+        ComputeEigenvectors::Yes,
+        par,
+        spec,
+    );
+    let mut buf = MemBuffer::new(req);
+    evd::evd_real(
+        a,
+        re.as_mut(),
+        im.as_mut(),
+        None,
+        Some(u.as_mut()),
+        par,
+        MemStack::new(&mut buf),
+        spec,
+    )
+    .map_err(|e| decomposition(context, e))?;
+    // A pair λ = a ± bj is stored as (a, b), (a, −b) with the vectors u_k ± j u_{k+1}.
+    let mut values = vec![c64::new(0.0, 0.0); n];
+    let mut v = Mat::<c64>::zeros(n, n);
+    let mut k = 0;
+    while k < n {
+        let (r, i) = (re[k], im[k]);
+        if i == 0.0 || k + 1 == n {
+            values[k] = c64::new(r, i);
+            for row in 0..n {
+                v[(row, k)] = c64::new(u[(row, k)], 0.0);
+            }
+            k += 1;
+        } else {
+            values[k] = c64::new(r, i);
+            values[k + 1] = c64::new(r, -i);
+            for row in 0..n {
+                v[(row, k)] = c64::new(u[(row, k)], u[(row, k + 1)]);
+                v[(row, k + 1)] = c64::new(u[(row, k)], -u[(row, k + 1)]);
+            }
+            k += 2;
+        }
+    }
+    Ok((values, v))
+}
+
+/// Eigenvalues of a complex square matrix. `context` names the matrix in the error.
+pub fn complex_eigenvalues(a: MatRef<'_, c64>, context: &str) -> Result<Vec<c64>, LtiError> {
+    let n = a.nrows();
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    if !a.is_all_finite() {
+        return Err(LtiError::NonFinite {
+            context: format!("eigenvalues ({context})"),
+        });
+    }
+    let par = faer::get_global_parallelism();
+    let mut s = faer::diag::Diag::<c64>::zeros(n);
+    let spec = params::<c64>();
+    let req = evd::evd_scratch::<c64>(
+        n,
+        ComputeEigenvectors::No,
+        ComputeEigenvectors::No,
+        par,
+        spec,
+    );
+    let mut buf = MemBuffer::new(req);
+    evd::evd_cplx(
+        a,
+        s.as_mut(),
+        None,
+        None,
+        par,
+        MemStack::new(&mut buf),
+        spec,
+    )
+    .map_err(|e| decomposition(context, e))?;
+    Ok(s.column_vector().iter().copied().collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn real_and_complex_agree_with_closed_forms() {
+        // Rotation-plus-decay blocks: eigenvalues −1 ± 2j and −3.
+        let a = Mat::<f64>::from_fn(3, 3, |i, j| {
+            [[-1.0, 2.0, 0.0], [-2.0, -1.0, 0.0], [0.0, 0.0, -3.0]][i][j]
+        });
+        let mut e = real_eigenvalues(a.as_ref(), "test").unwrap();
+        e.sort_by(|x, y| x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)));
+        let want = [
+            c64::new(-3.0, 0.0),
+            c64::new(-1.0, -2.0),
+            c64::new(-1.0, 2.0),
+        ];
+        for (z, w) in e.iter().zip(want) {
+            assert!((z - w).norm() < 1e-12, "{z:?} vs {w:?}");
+        }
+        let ac = Mat::<c64>::from_fn(2, 2, |i, j| {
+            [
+                [c64::new(1.0, 1.0), c64::new(0.0, 0.0)],
+                [c64::new(5.0, 0.0), c64::new(-2.0, 0.5)],
+            ][i][j]
+        });
+        let mut ec = complex_eigenvalues(ac.as_ref(), "test").unwrap();
+        ec.sort_by(|x, y| x.re.total_cmp(&y.re));
+        assert!((ec[0] - c64::new(-2.0, 0.5)).norm() < 1e-12);
+        assert!((ec[1] - c64::new(1.0, 1.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn eigenvectors_satisfy_the_eigen_equation() {
+        let a = Mat::<f64>::from_fn(4, 4, |i, j| {
+            [
+                [-1.0, 2.0, 0.3, 0.0],
+                [-2.0, -1.0, 0.0, 0.7],
+                [0.1, 0.0, -3.0, 1.0],
+                [0.0, 0.4, -1.0, -3.5],
+            ][i][j]
+        });
+        let (l, v) = real_eigen(a.as_ref(), "test").unwrap();
+        let ac = Mat::<c64>::from_fn(4, 4, |i, j| c64::new(a[(i, j)], 0.0));
+        for k in 0..4 {
+            let av = &ac * v.col(k);
+            let res: f64 = (0..4).map(|i| (av[i] - l[k] * v[(i, k)]).norm()).sum();
+            assert!(res < 1e-12, "eigenpair {k}: residual {res}");
+            assert!(v.col(k).norm_l2() > 0.5);
+        }
+    }
+
+    #[test]
+    fn non_finite_input_is_an_error() {
+        let mut a = Mat::<f64>::identity(3, 3);
+        a[(1, 2)] = f64::NAN;
+        assert!(matches!(
+            real_eigenvalues(a.as_ref(), "test"),
+            Err(LtiError::NonFinite { .. })
+        ));
+    }
+}
