@@ -72,6 +72,10 @@ pub struct TuneArgs {
     /// converging.
     #[arg(long)]
     max_iterations: Option<usize>,
+    /// A descent stops when its objective decreased by less than this fraction over the
+    /// last 10 iterations (systune's `SoftTol`).
+    #[arg(long, default_value_t = 1e-3)]
+    tolerance: f64,
     /// Run only this stage of the model's tuning procedure (`stage NAME: ...`), from the
     /// file's values (default: every stage, in order, each from the previous result).
     #[arg(long)]
@@ -475,6 +479,12 @@ fn tune_stage(
     status: &Status,
 ) -> Result<(Stage, GeneralizedPlant, usize), String> {
     let start = Instant::now();
+    if !(args.tolerance.is_finite() && (0.0..1.0).contains(&args.tolerance)) {
+        return Err(format!(
+            "--tolerance must be in [0, 1), got {}",
+            args.tolerance
+        ));
+    }
     let bridge = PlantBridge::new(plant).map_err(|e| e.to_string())?;
     if bridge.blocks().is_empty() {
         return Err(format!(
@@ -515,6 +525,7 @@ fn tune_stage(
             seed: args.seed,
             restarts: args.restarts.max(1),
             iteration_budget: args.max_iterations.map(|n| n.max(1)),
+            tolerance: args.tolerance,
             ..TuneOptions::default()
         },
         max_rounds: args.max_rounds.max(1),

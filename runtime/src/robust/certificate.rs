@@ -229,6 +229,10 @@ pub fn crossings(sys: &StateSpace, mult: &Multiplier) -> Result<Option<Vec<f64>>
     Ok(Some(w))
 }
 
+/// The per-frequency optimisations of the sweep stop once the bound is this factor below
+/// the level.
+const SWEEP_SLACK: f64 = 1.1;
+
 /// A bound problem to certify over frequency.
 pub(crate) trait BoundProblem: Sync {
     /// The (equilibrated) system whose inequality is certified.
@@ -236,10 +240,12 @@ pub(crate) trait BoundProblem: Sync {
     /// Its frequency response at ω (`M(∞) = D`).
     fn response(&self, omega: f64) -> Result<CMat, RobustError>;
     /// The optimised bound at one response value, from warm scalings; `None` if infinite.
+    /// The optimiser may stop once the bound is at most `target` (`0`: minimise fully).
     fn bound(
         &self,
         m: &CMat,
         warm: Option<&[f64]>,
+        target: f64,
     ) -> Result<Option<super::scalings::FrequencyBound>, RobustError>;
     /// The multiplier of scalings θ at a level.
     fn multiplier(&self, theta: &[f64], level: f64) -> Multiplier;
@@ -310,18 +316,28 @@ pub(crate) fn peak_grid(sys: &StateSpace) -> Result<Vec<f64>, RobustError> {
 
 /// Certifies a bound over `[0, ∞]` (see the module documentation). `margin` is the
 /// relative excess of the certified level over the largest per-frequency bound found.
+/// `known_lower` is a value the bound cannot beat (an attained gain; `0` if none is known):
+/// the per-frequency optimisations stop once they are below it, since no level under
+/// `known_lower · (1 + margin)` could be certified anyway.
 pub(crate) fn certify<P: BoundProblem>(
     problem: &P,
     margin: f64,
     max_steps: usize,
+    known_lower: f64,
 ) -> Result<Certificate, RobustError> {
     let sys = problem.system();
+    let known_lower = if known_lower.is_finite() {
+        known_lower.max(0.0)
+    } else {
+        0.0
+    };
     // 1. Peak of the per-frequency bound on a grid, then a golden-section refinement.
     let mut grid = peak_grid(sys)?;
     grid.push(f64::INFINITY);
+    let grid_target = known_lower * (1.0 + 0.5 * margin);
     let values: Vec<Option<super::scalings::FrequencyBound>> = grid
         .par_iter()
-        .map(|&w| problem.bound(&problem.response(w)?, None))
+        .map(|&w| problem.bound(&problem.response(w)?, None, grid_target))
         .collect::<Result<_, _>>()?;
     if let Some(k) = values.iter().position(Option::is_none) {
         return Ok(Certificate::infinite(grid[k]));
@@ -336,10 +352,16 @@ pub(crate) fn certify<P: BoundProblem>(
             |acc, (k, &v)| if v > acc.1 { (k, v) } else { acc },
         );
     let mut peak_omega = grid[kmax];
-    if kmax > 0 && kmax + 1 < grid.len() && grid[kmax + 1].is_finite() && grid[kmax - 1] > 0.0 {
+    if kmax > 0
+        && kmax + 1 < grid.len()
+        && grid[kmax + 1].is_finite()
+        && grid[kmax - 1] > 0.0
+        && peak > grid_target
+    {
         let warm = values[kmax].as_ref().map(|b| b.theta.clone());
         let eval = |lw: f64| -> Result<f64, RobustError> {
-            let b = problem.bound(&problem.response(lw.exp())?, warm.as_deref())?;
+            // Only values above the known lower bound matter.
+            let b = problem.bound(&problem.response(lw.exp())?, warm.as_deref(), grid_target)?;
             Ok(b.map_or(f64::INFINITY, |b| b.value))
         };
         let (mut a, mut b) = (grid[kmax - 1].ln(), grid[kmax + 1].ln());
@@ -372,7 +394,7 @@ pub(crate) fn certify<P: BoundProblem>(
         }
     }
     let floor = 1e-12;
-    let mut level = (peak * (1.0 + margin)).max(floor);
+    let mut level = (peak.max(known_lower) * (1.0 + margin)).max(floor);
     // 2. The sweep.
     let mut intervals = Vec::new();
     let (mut front, mut h, mut exact) = (0.0_f64, 0.02_f64, true);
@@ -389,12 +411,15 @@ pub(crate) fn certify<P: BoundProblem>(
         }
         let w0 = if exact { front } else { front * (1.0 + h) };
         let m = problem.response(w0)?;
-        let Some(mut b) = problem.bound(&m, warm.as_deref())? else {
+        // A bound well below the level will do (the interval it certifies grows with the
+        // slack; near the peak the optimisation runs to its end).
+        let target = level / SWEEP_SLACK;
+        let Some(mut b) = problem.bound(&m, warm.as_deref(), target)? else {
             return Ok(Certificate::infinite(w0));
         };
         if warm.is_some() && b.value * (1.0 + 0.25 * margin) >= level {
             // A warm start can stall at a poor point: retry from the neutral scalings.
-            if let Some(c) = problem.bound(&m, None)?
+            if let Some(c) = problem.bound(&m, None, target)?
                 && c.value < b.value
             {
                 b = c;

@@ -43,5 +43,6 @@ pub use error::RobustError;
 pub use gradient::{GainAtDelta, gain_and_gradient};
 pub use montecarlo::{sample_delta, sample_map};
 pub use robstab::{RobstabOptions, RobustStability, robust_stability};
+pub use scalings::{FULL_SCALING_LIMIT, ScalingStructure};
 pub use small::CMat;
 pub use wcgain::{WcGainOptions, WorstCaseGain, worst_case_gain};

@@ -21,7 +21,7 @@ use rayon::prelude::*;
 use super::RobustError;
 use super::certificate::{BoundProblem, Certificate, Multiplier, certify};
 use super::montecarlo::sample_delta;
-use super::scalings::{FrequencyBound, RealBlocks, rs_mu_upper};
+use super::scalings::{FrequencyBound, RealBlocks, ScalingPlan, ScalingStructure, rs_mu_upper};
 use super::small::{CMat, from_faer, from_real};
 use crate::freqresp::FrequencyEvaluator;
 use crate::scaling::equilibrate;
@@ -47,6 +47,8 @@ pub struct RobstabOptions {
     pub max_ratio: f64,
     /// Maximum number of certified frequency intervals (default 4000).
     pub max_intervals: usize,
+    /// The D,G scalings of the μ bound (default [`ScalingStructure::Auto`]).
+    pub scalings: ScalingStructure,
 }
 
 impl Default for RobstabOptions {
@@ -59,6 +61,7 @@ impl Default for RobstabOptions {
             verify_factor: 1e-5,
             max_ratio: 100.0,
             max_intervals: 4000,
+            scalings: ScalingStructure::Auto,
         }
     }
 }
@@ -84,7 +87,7 @@ pub struct RobustStability {
 }
 
 struct RsProblem {
-    blocks: RealBlocks,
+    plan: ScalingPlan,
     sys: StateSpace,
     ev: FrequencyEvaluator,
 }
@@ -100,11 +103,17 @@ impl BoundProblem for RsProblem {
             Ok(from_faer(self.ev.eval(omega)?.as_ref()))
         }
     }
-    fn bound(&self, m: &CMat, warm: Option<&[f64]>) -> Result<Option<FrequencyBound>, RobustError> {
-        rs_mu_upper(&self.blocks, m, warm).map(Some)
+    fn bound(
+        &self,
+        m: &CMat,
+        warm: Option<&[f64]>,
+        target: f64,
+    ) -> Result<Option<FrequencyBound>, RobustError> {
+        self.plan
+            .bound(warm, target, |b, w, t| rs_mu_upper(b, m, w, t).map(Some))
     }
     fn multiplier(&self, theta: &[f64], level: f64) -> Multiplier {
-        self.blocks.rs_multiplier(theta, level)
+        self.plan.blocks_of(theta).rs_multiplier(theta, level)
     }
 }
 
@@ -193,11 +202,11 @@ pub fn robust_stability(
     )?;
     let eq = equilibrate(&m11)?.system;
     let problem = RsProblem {
-        blocks: RealBlocks::from_channels(sys.channels()),
+        plan: ScalingPlan::new(RealBlocks::from_channels(sys.channels()), opts.scalings),
         ev: FrequencyEvaluator::new(&eq)?,
         sys: eq,
     };
-    let cert = certify(&problem, opts.margin, opts.max_intervals)?;
+    let cert = certify(&problem, opts.margin, opts.max_intervals, 0.0)?;
     let lower = if cert.level.is_finite() {
         1.0 / cert.level
     } else {

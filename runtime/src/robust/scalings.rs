@@ -32,8 +32,113 @@ use nalgebra::Complex;
 
 use super::RobustError;
 use super::certificate::Multiplier;
-use super::small::{CMat, CVec, J, cholesky, cholesky_solve, top_eigen};
+use super::small::{CMat, CVec, J, cholesky, cholesky_solve, mul, top_eigen};
 use crate::LtiError;
+
+/// Which D,G scalings the upper bounds are optimised over.
+///
+/// Any `(D, G)` commuting with Δ gives a valid bound; the structure only trades tightness
+/// against cost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ScalingStructure {
+    /// Full Hermitian blocks `D_b`, `G_b` on each repeated scalar (`Σ 2 r_b²` parameters):
+    /// the tightest bound.
+    Full,
+    /// Diagonal `D` and `G` (`2q` parameters): each channel its own scaling. Valid, as a
+    /// diagonal matrix commutes with `δ_b I`, and cheap for long repeated blocks, but more
+    /// conservative than [`ScalingStructure::Full`].
+    Diagonal,
+    /// Full scalings when they have at most [`FULL_SCALING_LIMIT`] parameters; beyond, a
+    /// diagonal pass first at each frequency, and the full scalings (started from it) only
+    /// where the diagonal bound is not good enough (the default).
+    #[default]
+    Auto,
+}
+
+/// Largest number of full-scaling parameters [`ScalingStructure::Auto`] optimises directly
+/// (about a 20-fold repeated block): beyond it one full optimisation costs seconds (the
+/// BFGS matrix has `n²` entries), and a certificate needs hundreds of them.
+pub const FULL_SCALING_LIMIT: usize = 800;
+
+/// The scalings a bound problem optimises, per [`ScalingStructure`]: the full blocks, and
+/// for a large [`ScalingStructure::Auto`] problem the diagonal blocks of a first pass. A
+/// parameter vector's layout is told by its length (`2q` diagonal, `Σ 2 r_b²` full; equal
+/// only when every block is scalar, where both are the same).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct ScalingPlan {
+    full: RealBlocks,
+    diagonal: Option<RealBlocks>,
+}
+
+impl ScalingPlan {
+    pub(crate) fn new(blocks: RealBlocks, structure: ScalingStructure) -> Self {
+        let diagonal = RealBlocks {
+            blocks: (0..blocks.q).map(|j| (j, 1)).collect(),
+            q: blocks.q,
+        };
+        match structure {
+            ScalingStructure::Full => Self {
+                full: blocks,
+                diagonal: None,
+            },
+            ScalingStructure::Diagonal => Self {
+                full: diagonal,
+                diagonal: None,
+            },
+            ScalingStructure::Auto if blocks.nparams() <= FULL_SCALING_LIMIT => Self {
+                full: blocks,
+                diagonal: None,
+            },
+            ScalingStructure::Auto => Self {
+                full: blocks,
+                diagonal: Some(diagonal),
+            },
+        }
+    }
+
+    /// The blocks of a parameter vector's layout.
+    pub(crate) fn blocks_of(&self, theta: &[f64]) -> &RealBlocks {
+        match &self.diagonal {
+            Some(d) if theta.len() == d.nparams() => d,
+            _ => &self.full,
+        }
+    }
+
+    /// The bound `bound(blocks, warm, target)` of the plan: with a diagonal pass, the full
+    /// scalings run (from the diagonal result) only when that pass is infinite or above
+    /// `target` (or when `target` is 0: minimise fully), and the better bound is kept.
+    pub(crate) fn bound<F>(
+        &self,
+        warm: Option<&[f64]>,
+        target: f64,
+        bound: F,
+    ) -> Result<Option<FrequencyBound>, RobustError>
+    where
+        F: Fn(&RealBlocks, Option<&[f64]>, f64) -> Result<Option<FrequencyBound>, RobustError>,
+    {
+        let Some(diag) = &self.diagonal else {
+            return bound(&self.full, warm, target);
+        };
+        if let Some(w) = warm
+            && w.len() == self.full.nparams()
+        {
+            return bound(&self.full, Some(w), target);
+        }
+        let first = bound(diag, warm, target)?;
+        if let Some(b) = &first
+            && target > 0.0
+            && b.value <= target
+        {
+            return Ok(first);
+        }
+        let start = first.as_ref().map(|b| self.full.embed_diagonal(&b.theta));
+        let second = bound(&self.full, start.as_deref(), target)?;
+        Ok(match (first, second) {
+            (Some(a), Some(b)) => Some(if b.value <= a.value { b } else { a }),
+            (a, b) => b.or(a),
+        })
+    }
+}
 
 /// The repeated real scalar blocks of Δ: `(offset, size)` of each parameter's channels.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -56,6 +161,21 @@ impl RealBlocks {
             blocks,
             q: channels.len(),
         }
+    }
+
+    /// The parameter vector of these blocks with the same `D` and `G` as the diagonal
+    /// scalings `diag` (layout of one block per channel): diagonal `L` and `Ĝ`.
+    pub(crate) fn embed_diagonal(&self, diag: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; self.nparams()];
+        let mut idx = 0;
+        for &(o, r) in &self.blocks {
+            for k in 0..r {
+                out[idx + k] = diag[2 * (o + k)];
+                out[idx + r * r + k] = diag[2 * (o + k) + 1];
+            }
+            idx += 2 * r * r;
+        }
+        out
     }
 
     /// Number of Δ channels `q`.
@@ -103,9 +223,71 @@ impl RealBlocks {
                 }
             }
         }
-        let d = &l * l.adjoint();
-        let g = &l * g * l.adjoint();
-        (l, d, g)
+        // D = L Lᴴ and G = L Ĝ Lᴴ are block diagonal like L: block by block.
+        let mut d = CMat::zeros(q, q);
+        let mut gs = CMat::zeros(q, q);
+        for &(o, r) in &self.blocks {
+            let lb = l.view((o, o), (r, r));
+            d.view_mut((o, o), (r, r)).copy_from(&(lb * lb.adjoint()));
+            let gb = lb * g.view((o, o), (r, r)) * lb.adjoint();
+            gs.view_mut((o, o), (r, r)).copy_from(&gb);
+        }
+        (l, d, gs)
+    }
+
+    /// `Lᴴ X` for the block-diagonal `L` of the scalings (`X` with `q` rows).
+    fn lh_mul(&self, l: &CMat, x: &CMat) -> CMat {
+        let mut out = x.clone();
+        for &(o, r) in &self.blocks {
+            if r == 1 {
+                let f = l[(o, o)].re;
+                out.row_mut(o).iter_mut().for_each(|z| *z *= f);
+            } else {
+                let rows = l.view((o, o), (r, r)).adjoint() * x.rows(o, r);
+                out.rows_mut(o, r).copy_from(&rows);
+            }
+        }
+        out
+    }
+
+    /// `X L⁻ᴴ` on the first `q` columns of `X` (the others unchanged).
+    fn mul_lh_inv(&self, x: &CMat, l: &CMat) -> Option<CMat> {
+        let mut out = x.clone();
+        for &(o, r) in &self.blocks {
+            if r == 1 {
+                let f = 1.0 / l[(o, o)].re;
+                out.column_mut(o).iter_mut().for_each(|z| *z *= f);
+            } else {
+                // X_b L_b⁻ᴴ = (L_b⁻¹ X_bᴴ)ᴴ.
+                let lb = l.view((o, o), (r, r)).into_owned();
+                let cols = lb.solve_lower_triangular(&x.columns(o, r).adjoint())?;
+                out.columns_mut(o, r).copy_from(&cols.adjoint());
+            }
+        }
+        Some(out)
+    }
+
+    /// `L⁻ᴴ v` for a vector of the `q` channels.
+    fn lh_inv_vec(&self, l: &CMat, v: &CVec) -> Option<CVec> {
+        let mut out = v.clone();
+        for &(o, r) in &self.blocks {
+            let lb = l.view((o, o), (r, r)).into_owned();
+            let x = lb
+                .adjoint()
+                .solve_upper_triangular(&v.rows(o, r).into_owned())?;
+            out.rows_mut(o, r).copy_from(&x);
+        }
+        Some(out)
+    }
+
+    /// `Ĝ X` for the block-diagonal `Ĝ` (`X` with `q` rows).
+    fn gh_mul(&self, gh: &CMat, x: &CMat) -> CMat {
+        let mut out = CMat::zeros(x.nrows(), x.ncols());
+        for &(o, r) in &self.blocks {
+            let rows = gh.view((o, o), (r, r)) * x.rows(o, r);
+            out.rows_mut(o, r).copy_from(&rows);
+        }
+        out
     }
 
     /// `Ĝ` of a parameter vector (`G = L Ĝ Lᴴ`).
@@ -187,14 +369,15 @@ impl RealBlocks {
     /// `2 Re tr(Y dL)`, `Y = Lᴴ W_D + Ĝ Lᴴ W_G`, the `Ĝ` part `Re tr(Lᴴ W_G L dĜ)`.
     fn chain(&self, theta: &[f64], l: &CMat, wd: &CMat, wg: &CMat) -> Vec<f64> {
         let gh = self.g_hat(theta);
-        let lhwg = l.adjoint() * wg;
-        let wg = &lhwg * l;
         let mut grad = vec![0.0; self.nparams()];
         let mut idx = 0;
         for &(o, r) in &self.blocks {
+            // Only the diagonal blocks of Lᴴ W_G and Lᴴ W_G L enter (L is block diagonal).
             let lb = l.view((o, o), (r, r));
             let ghb = gh.view((o, o), (r, r));
-            let y = lb.adjoint() * wd.view((o, o), (r, r)) + ghb * lhwg.view((o, o), (r, r));
+            let lhwg = lb.adjoint() * wg.view((o, o), (r, r));
+            let wgb = &lhwg * lb;
+            let y = lb.adjoint() * wd.view((o, o), (r, r)) + ghb * &lhwg;
             for k in 0..r {
                 grad[idx] = 2.0 * y[(k, k)].re * lb[(k, k)].re;
                 idx += 1;
@@ -207,13 +390,13 @@ impl RealBlocks {
                 }
             }
             for k in 0..r {
-                grad[idx] = wg[(o + k, o + k)].re;
+                grad[idx] = wgb[(k, k)].re;
                 idx += 1;
             }
             for k in 0..r {
                 for m in 0..k {
-                    grad[idx] = 2.0 * wg[(o + k, o + m)].re;
-                    grad[idx + 1] = 2.0 * wg[(o + k, o + m)].im;
+                    grad[idx] = 2.0 * wgb[(k, m)].re;
+                    grad[idx + 1] = 2.0 * wgb[(k, m)].im;
                     idx += 2;
                 }
             }
@@ -230,22 +413,21 @@ impl RealBlocks {
         if !self.in_range(theta) {
             return Ok(None);
         }
-        let (l, d, g) = self.assemble(theta);
-        let nh = n.adjoint();
-        let a = &nh * &d * n + (&nh * &g - &g * n) * J;
-        let x = l
-            .solve_lower_triangular(&a)
+        // L⁻¹ (Nᴴ D N + j(Nᴴ G − G N)) L⁻ᴴ = N'ᴴ N' + j(N'ᴴ Ĝ − Ĝ N'), N' = Lᴴ N L⁻ᴴ:
+        // block-diagonal products and one dense one.
+        let (l, _, _) = self.assemble(theta);
+        let gh = self.g_hat(theta);
+        let np = self
+            .mul_lh_inv(&self.lh_mul(&l, n), &l)
             .ok_or_else(|| singular("L of the D scaling"))?;
-        let h = l
-            .solve_lower_triangular(&x.adjoint())
-            .ok_or_else(|| singular("L of the D scaling"))?;
+        let x = self.gh_mul(&gh, &np).adjoint(); // N'ᴴ Ĝ
+        let h = mul(&np, true, &np, false) + (&x - x.adjoint()) * J;
         if !finite(&h) {
             return Ok(None);
         }
         let (lam, u) = top_eigen(&h)?;
-        let v = l
-            .adjoint()
-            .solve_upper_triangular(&u)
+        let v = self
+            .lh_inv_vec(&l, &u)
             .ok_or_else(|| singular("Lᴴ of the D scaling"))?;
         let z = n * &v;
         let wd = &z * z.adjoint() - &v * v.adjoint() * Complex::new(lam, 0.0);
@@ -253,35 +435,43 @@ impl RealBlocks {
         Ok(Some((lam, self.chain(theta, &l, &wd, &wg))))
     }
 
-    /// `Φ₀(θ)` of the worst-case-gain problem at `M = M(jω)` (`(q + p) × (q + m)`).
-    fn wc_phi0(&self, m: &CMat, d: &CMat, g: &CMat) -> CMat {
-        let q = self.q;
-        let (pt, mt) = m.shape();
-        let mut w = CMat::identity(pt, pt);
-        w.view_mut((0, 0), (q, q)).copy_from(d);
-        let mut phi = m.adjoint() * w * m;
-        let mut k = CMat::zeros(mt, mt);
-        let kq = m.rows(0, q).adjoint() * g * J;
-        k.view_mut((0, 0), (mt, q)).copy_from(&kq);
-        phi += &k + k.adjoint();
-        let mut top = phi.view_mut((0, 0), (q, q));
-        top -= d * Complex::new(1.0 - WC_MARGIN, 0.0);
-        phi
-    }
-
     /// Worst-case-gain objective `γ²(θ)` and its gradient; `None` where `P ≮ 0`.
+    ///
+    /// Computed in the coordinates normalised by `T_i = diag(L⁻ᴴ, I)`: with
+    /// `M' = diag(Lᴴ, I) M T_i`, `T_iᴴ Φ₀ T_i = M'ᴴ M' + K' + K'ᴴ − (1 − η) diag(I, 0)`,
+    /// `K' = [M'₁ᴴ Ĝ j, 0]` (`M'₁` the first `q` rows), a congruence that keeps the
+    /// definiteness of `P` and the Schur complement `S − Qᴴ P⁻¹ Q`.
     pub(crate) fn wc_objective(
         &self,
         m: &CMat,
         theta: &[f64],
     ) -> Result<Option<(f64, Vec<f64>)>, RobustError> {
         let q = self.q;
-        let mi = m.ncols() - q;
+        let (pt, mt) = m.shape();
+        let mi = mt - q;
         if !self.in_range(theta) {
             return Ok(None);
         }
-        let (l, d, g) = self.assemble(theta);
-        let phi = self.wc_phi0(m, &d, &g);
+        let (l, _, _) = self.assemble(theta);
+        let gh = self.g_hat(theta);
+        let mut mp = m.clone();
+        let top = self.lh_mul(&l, &m.rows(0, q).into_owned());
+        mp.rows_mut(0, q).copy_from(&top);
+        let mp = self
+            .mul_lh_inv(&mp, &l)
+            .ok_or_else(|| singular("L of the D scaling"))?;
+        let mut phi = mul(&mp, true, &mp, false);
+        let k = self.gh_mul(&gh, &mp.rows(0, q).into_owned()).adjoint() * J; // M'₁ᴴ Ĝ j
+        for i in 0..mt {
+            for jc in 0..q {
+                phi[(i, jc)] += k[(i, jc)];
+                phi[(jc, i)] += k[(i, jc)].conj();
+            }
+        }
+        for i in 0..q {
+            phi[(i, i)] -= Complex::new(1.0 - WC_MARGIN, 0.0);
+        }
+        debug_assert_eq!(pt, mp.nrows());
         let p = phi.view((0, 0), (q, q)).into_owned();
         let qb = phi.view((0, q), (q, mi)).into_owned();
         let sb = phi.view((q, q), (mi, mi)).into_owned();
@@ -291,23 +481,21 @@ impl RealBlocks {
         let Some(y) = cholesky_solve(&chol, &qb) else {
             return Ok(None);
         };
-        let y = -y; // P⁻¹ Q
+        let y = -y; // P'⁻¹ Q'
         let t = &sb - qb.adjoint() * &y;
         if !finite(&t) {
             return Ok(None);
         }
         let (lam, v) = top_eigen(&t)?;
-        let yv = &y * &v;
+        // The top vector back in the original coordinates: x = T_i (−P'⁻¹ Q' v, v).
+        let w = self
+            .lh_inv_vec(&l, &(-(&y * &v)))
+            .ok_or_else(|| singular("Lᴴ of the D scaling"))?;
         let mut x = CVec::zeros(q + mi);
-        for i in 0..q {
-            x[i] = -yv[i];
-        }
-        for i in 0..mi {
-            x[q + i] = v[i];
-        }
+        x.rows_mut(0, q).copy_from(&w);
+        x.rows_mut(q, mi).copy_from(&v);
         let zf = m * &x;
         let z = zf.rows(0, q).into_owned();
-        let w = x.rows(0, q).into_owned();
         let wd = &z * z.adjoint() - &w * w.adjoint() * Complex::new(1.0 - WC_MARGIN, 0.0);
         let wg = (&w * z.adjoint() - &z * w.adjoint()) * J;
         Ok(Some((lam, self.chain(theta, &l, &wd, &wg))))
@@ -389,11 +577,13 @@ pub struct FrequencyBound {
 const MAX_ITER: usize = 300;
 
 /// The mixed-μ upper bound `β ≥ μ_Δ(N)` at one frequency, minimised over the D,G scalings
-/// from `warm` (or `D = I`, `G = 0`).
+/// from `warm` (or `D = I`, `G = 0`). The optimiser stops as soon as the bound is at most
+/// `target` (`0`: minimise fully): a certificate at a known level needs no better.
 pub fn rs_mu_upper(
     blocks: &RealBlocks,
     n: &CMat,
     warm: Option<&[f64]>,
+    target: f64,
 ) -> Result<FrequencyBound, RobustError> {
     let np = blocks.nparams();
     if blocks.q() == 0 {
@@ -411,14 +601,14 @@ pub fn rs_mu_upper(
     } else {
         MAX_ITER
     };
-    // β² ≤ 0 proves μ = 0: stop there.
+    // β² ≤ 0 proves μ = 0: stop there at the latest.
     let (theta, lam) = minimise_regularised(
         blocks,
         |th| blocks.rs_objective(n, th),
         x0,
         &free,
         iters,
-        0.0,
+        target.max(0.0).powi(2),
     )?;
     Ok(FrequencyBound {
         value: lam.max(0.0).sqrt(),
@@ -428,11 +618,13 @@ pub fn rs_mu_upper(
 
 /// The worst-case-gain upper bound `γ ≥ sup_{δ ∈ [−1,1]^k} σ_max(F_u(M(jω), Δ))` at one
 /// frequency, minimised over the D,G scalings. `None` when the scalings cannot even show
-/// robust well-posedness at this frequency (the μ bound of `M₁₁` is not below 1).
+/// robust well-posedness at this frequency (the μ bound of `M₁₁` is not below 1). The
+/// optimiser stops as soon as the bound is at most `target` (`0`: minimise fully).
 pub fn wc_gain_upper(
     blocks: &RealBlocks,
     m: &CMat,
     warm: Option<&[f64]>,
+    target: f64,
 ) -> Result<Option<FrequencyBound>, RobustError> {
     let q = blocks.q();
     let (pt, mt) = m.shape();
@@ -446,7 +638,8 @@ pub fn wc_gain_upper(
         Some(w) if blocks.wc_objective(m, w)?.is_some() => w.to_vec(),
         _ => {
             let m11 = m.view((0, 0), (q, q)).into_owned();
-            let rs = rs_mu_upper(blocks, &m11, None)?;
+            // Any β < 1 will do.
+            let rs = rs_mu_upper(blocks, &m11, None, 0.9)?;
             if rs.value >= 1.0 - 1e-9 {
                 return Ok(None);
             }
@@ -477,6 +670,11 @@ pub fn wc_gain_upper(
         MAX_ITER
     };
     let free = vec![true; blocks.nparams()];
+    let stop = if target > 0.0 {
+        target * target
+    } else {
+        f64::NEG_INFINITY
+    };
     let run = |x0: Vec<f64>| {
         minimise_regularised(
             blocks,
@@ -484,13 +682,16 @@ pub fn wc_gain_upper(
             x0,
             &free,
             iters,
-            f64::NEG_INFINITY,
+            stop,
         )
     };
     let (mut theta, mut lam) = run(start.clone())?;
     // λ_max objectives have plateaus (a scaling running off to a limit): restart from the
     // same D with Ĝ = 0 at a few larger scales and keep the best.
     for c in [1.0, 10.0, 100.0] {
+        if lam <= stop {
+            break;
+        }
         let mut x0 = blocks.scaled(&start, c);
         let mut idx = 0;
         for &(_, r) in blocks.blocks() {
@@ -559,6 +760,118 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
+/// Above this many parameters the scaling optimiser keeps a limited-memory inverse
+/// Hessian (L-BFGS, the last [`LBFGS_MEMORY`] pairs) instead of the dense one: the full
+/// scalings of FIREBall have 6944 parameters, whose dense matrix (385 MB) cost more per
+/// iteration than the objective.
+const DENSE_BFGS_LIMIT: usize = 1000;
+
+/// Pairs kept by the limited-memory inverse Hessian.
+const LBFGS_MEMORY: usize = 30;
+
+/// The BFGS inverse-Hessian approximation, dense or limited-memory.
+enum InverseHessian {
+    /// Row-major `n × n`; `first` until the first update scales it.
+    Dense { h: Vec<f64>, n: usize, first: bool },
+    /// The last pairs `(s, y, 1/sᵀy)` and the initial scaling `sᵀy / yᵀy` of the newest.
+    Limited {
+        pairs: std::collections::VecDeque<(Vec<f64>, Vec<f64>, f64)>,
+        gamma: f64,
+    },
+}
+
+impl InverseHessian {
+    fn new(n: usize) -> Self {
+        if n > DENSE_BFGS_LIMIT {
+            Self::Limited {
+                pairs: std::collections::VecDeque::new(),
+                gamma: 1.0,
+            }
+        } else {
+            let mut h = Self::Dense {
+                h: vec![0.0; n * n],
+                n,
+                first: true,
+            };
+            h.reset();
+            h
+        }
+    }
+
+    fn reset(&mut self) {
+        match self {
+            Self::Dense { h, n, first } => {
+                h.iter_mut().for_each(|v| *v = 0.0);
+                for i in 0..*n {
+                    h[i * *n + i] = 1.0;
+                }
+                *first = true;
+            }
+            Self::Limited { pairs, gamma } => {
+                pairs.clear();
+                *gamma = 1.0;
+            }
+        }
+    }
+
+    /// `H g`.
+    fn apply(&self, g: &[f64]) -> Vec<f64> {
+        match self {
+            Self::Dense { h, n, .. } => (0..*n).map(|i| dot(&h[i * n..(i + 1) * n], g)).collect(),
+            Self::Limited { pairs, gamma } => {
+                // The two-loop recursion (Nocedal & Wright, Algorithm 7.4).
+                let mut q = g.to_vec();
+                let mut alpha = vec![0.0; pairs.len()];
+                for (k, (s, y, rho)) in pairs.iter().enumerate().rev() {
+                    alpha[k] = rho * dot(s, &q);
+                    q.iter_mut()
+                        .zip(y)
+                        .for_each(|(qi, yi)| *qi -= alpha[k] * yi);
+                }
+                q.iter_mut().for_each(|v| *v *= *gamma);
+                for (k, (s, y, rho)) in pairs.iter().enumerate() {
+                    let beta = rho * dot(y, &q);
+                    q.iter_mut()
+                        .zip(s)
+                        .for_each(|(qi, si)| *qi += (alpha[k] - beta) * si);
+                }
+                q
+            }
+        }
+    }
+
+    /// The update with `s = Δx`, `y = Δg`, `sᵀy > 0`.
+    fn update(&mut self, s: Vec<f64>, y: Vec<f64>, sy: f64) {
+        match self {
+            Self::Dense { h, n, first } => {
+                let n = *n;
+                if *first {
+                    let scale = sy / dot(&y, &y);
+                    h.iter_mut().for_each(|v| *v *= scale);
+                    *first = false;
+                }
+                // H ← (I − ρ s yᵀ) H (I − ρ y sᵀ) + ρ s sᵀ.
+                let rho = 1.0 / sy;
+                let hy: Vec<f64> = (0..n).map(|i| dot(&h[i * n..(i + 1) * n], &y)).collect();
+                let yhy = dot(&y, &hy);
+                for i in 0..n {
+                    for j in 0..n {
+                        h[i * n + j] += -rho * (s[i] * hy[j] + hy[i] * s[j])
+                            + (rho * rho * yhy + rho) * s[i] * s[j];
+                    }
+                }
+            }
+            Self::Limited { pairs, gamma } => {
+                *gamma = sy / dot(&y, &y);
+                if pairs.len() == LBFGS_MEMORY {
+                    pairs.pop_front();
+                }
+                pairs.push_back((s, y, 1.0 / sy));
+            }
+        }
+    }
+}
+
 /// BFGS with a weak-Wolfe bisection line search (Lewis–Overton) on `f`, which returns the
 /// value and gradient, or `None` outside the feasible set. Coordinates with `free[i] =
 /// false` stay fixed. `x0` must be feasible. Stops once the value is at most `stop`.
@@ -588,15 +901,7 @@ where
     };
     mask(&mut g);
     let mut x = x0;
-    let mut h = vec![0.0; n * n];
-    let reset = |h: &mut Vec<f64>| {
-        h.iter_mut().for_each(|v| *v = 0.0);
-        for i in 0..n {
-            h[i * n + i] = 1.0;
-        }
-    };
-    reset(&mut h);
-    let mut first = true;
+    let mut h = InverseHessian::new(n);
     let mut stall = 0;
     let (c1, c2) = (1e-4, 0.9);
     for _ in 0..max_iter {
@@ -607,11 +912,10 @@ where
         if gnorm <= 1e-14 * fx.abs().max(1e-300) || gnorm == 0.0 {
             break;
         }
-        let mut p: Vec<f64> = (0..n).map(|i| -dot(&h[i * n..(i + 1) * n], &g)).collect();
+        let mut p: Vec<f64> = h.apply(&g).iter().map(|v| -v).collect();
         let mut gp = dot(&g, &p);
         if gp >= 0.0 {
-            reset(&mut h);
-            first = true;
+            h.reset();
             p = g.iter().map(|v| -v).collect();
             gp = -gnorm * gnorm;
         }
@@ -650,21 +954,7 @@ where
         let y: Vec<f64> = gt.iter().zip(&g).map(|(a, b)| a - b).collect();
         let sy = dot(&s, &y);
         if sy > 1e-14 * dot(&s, &s).sqrt() * dot(&y, &y).sqrt() && sy > 0.0 {
-            if first {
-                let scale = sy / dot(&y, &y);
-                h.iter_mut().for_each(|v| *v *= scale);
-                first = false;
-            }
-            // H ← (I − ρ s yᵀ) H (I − ρ y sᵀ) + ρ s sᵀ.
-            let rho = 1.0 / sy;
-            let hy: Vec<f64> = (0..n).map(|i| dot(&h[i * n..(i + 1) * n], &y)).collect();
-            let yhy = dot(&y, &hy);
-            for i in 0..n {
-                for j in 0..n {
-                    h[i * n + j] += -rho * (s[i] * hy[j] + hy[i] * s[j])
-                        + (rho * rho * yhy + rho) * s[i] * s[j];
-                }
-            }
+            h.update(s, y, sy);
         }
         let decrease = fx - ft;
         x = xt;
@@ -745,15 +1035,103 @@ mod tests {
     }
 
     #[test]
+    fn diagonal_scalings_embed_and_bound_from_above() {
+        let mut seed = 11;
+        let full = RealBlocks::from_channels(&[0, 0, 0, 1, 1]);
+        let plan_d = ScalingPlan::new(full.clone(), ScalingStructure::Diagonal);
+        let diag = plan_d.blocks_of(&[]).clone();
+        assert_eq!(diag.nparams(), 10);
+        // The embedding keeps D and G.
+        let th: Vec<f64> = (0..10).map(|i| 0.3 * ((i * 5 % 7) as f64 - 3.0)).collect();
+        let (_, d1, g1) = diag.assemble(&th);
+        let (_, d2, g2) = full.assemble(&full.embed_diagonal(&th));
+        assert!((d1 - d2).norm() < 1e-14 && (g1 - g2).norm() < 1e-14);
+        // A real N with the real eigenvalue 0.8 for the common δ: μ ≥ 0.8 (δ = 1/0.8 on
+        // every block makes I − NΔ singular).
+        let x = CMat::from_fn(5, 5, |i, j| {
+            let r = rand_cmat(1, 1, &mut seed)[(0, 0)].re;
+            Complex::new(if i == j { 1.0 } else { 0.0 } + 0.3 * r, 0.0)
+        });
+        let lam = CMat::from_fn(5, 5, |i, j| {
+            let v = [0.8, -0.3, 0.1, 0.5, -0.6];
+            Complex::new(if i == j { v[i] } else { 0.0 }, 0.0)
+        });
+        let n = &x * lam * x.clone().try_inverse().unwrap();
+        let bf = rs_mu_upper(&full, &n, None, 0.0).unwrap().value;
+        let bd = rs_mu_upper(&diag, &n, None, 0.0).unwrap().value;
+        assert!(bf >= 0.8 - 1e-6, "full {bf}");
+        assert!(bd >= bf - 1e-6, "diagonal {bd} below full {bf}");
+        // The automatic plan of a small problem is the full one; a diagonal pass that meets
+        // its target is kept as it is.
+        let auto = ScalingPlan::new(full.clone(), ScalingStructure::Auto);
+        assert_eq!(auto.blocks_of(&[0.0; 10]), &full);
+        let two = ScalingPlan {
+            full: full.clone(),
+            diagonal: Some(diag.clone()),
+        };
+        let kept = two
+            .bound(None, bd * 1.01, |b, w, t| {
+                rs_mu_upper(b, &n, w, t).map(Some)
+            })
+            .unwrap()
+            .unwrap();
+        assert_eq!(kept.theta.len(), 10);
+        let refined = two
+            .bound(None, 0.0, |b, w, t| rs_mu_upper(b, &n, w, t).map(Some))
+            .unwrap()
+            .unwrap();
+        assert_eq!(refined.theta.len(), full.nparams());
+        assert!(refined.value <= bd + 1e-9 && refined.value >= 0.8 - 1e-6);
+    }
+
+    #[test]
+    fn limited_memory_optimiser_on_a_long_repeated_block() {
+        // One 24-fold repeated real scalar: 1152 full parameters, beyond DENSE_BFGS_LIMIT.
+        // μ is at least the largest real eigenvalue modulus, 0.8.
+        let r = 24;
+        let full = RealBlocks::from_channels(&vec![0; r]);
+        assert!(full.nparams() > DENSE_BFGS_LIMIT);
+        let mut seed = 5;
+        let x = CMat::from_fn(r, r, |i, j| {
+            let v = rand_cmat(1, 1, &mut seed)[(0, 0)].re;
+            Complex::new(if i == j { 1.0 } else { 0.0 } + 0.2 * v, 0.0)
+        });
+        let lam = CMat::from_fn(r, r, |i, j| {
+            let v = if i == 0 {
+                0.8
+            } else {
+                0.7 * ((i * 3 % 11) as f64 / 11.0 - 0.5)
+            };
+            Complex::new(if i == j { v } else { 0.0 }, 0.0)
+        });
+        let n = &x * lam * x.clone().try_inverse().unwrap();
+        let plan = ScalingPlan::new(full.clone(), ScalingStructure::Auto);
+        let diag = ScalingPlan::new(full.clone(), ScalingStructure::Diagonal);
+        let bd = rs_mu_upper(diag.blocks_of(&[]), &n, None, 0.0)
+            .unwrap()
+            .value;
+        let b = plan
+            .bound(None, 0.0, |b, w, t| rs_mu_upper(b, &n, w, t).map(Some))
+            .unwrap()
+            .unwrap();
+        assert_eq!(b.theta.len(), full.nparams());
+        assert!(
+            b.value >= 0.8 - 1e-6 && b.value <= bd + 1e-9,
+            "{} (diagonal {bd})",
+            b.value
+        );
+    }
+
+    #[test]
     fn scalar_real_mu_is_exact() {
         // One real scalar: μ(N) = |N| if N is real, 0 if N is not real (no real δ makes
         // 1 − Nδ = 0); the D,G bound reaches |Re N|-type values in between.
         let blocks = RealBlocks::from_channels(&[0]);
         let n = CMat::from_element(1, 1, Complex::new(-0.7, 0.0));
-        let b = rs_mu_upper(&blocks, &n, None).unwrap();
+        let b = rs_mu_upper(&blocks, &n, None, 0.0).unwrap();
         assert!((b.value - 0.7).abs() < 1e-6, "{}", b.value);
         let n = CMat::from_element(1, 1, Complex::new(0.0, 2.0));
-        let b = rs_mu_upper(&blocks, &n, None).unwrap();
+        let b = rs_mu_upper(&blocks, &n, None, 0.0).unwrap();
         assert!(b.value < 1e-3, "{}", b.value);
         // Complex-μ of a full-rank repeated block is bounded by the spectral radius-type
         // values: the bound is never below the real spectral radius.
@@ -761,7 +1139,7 @@ mod tests {
         let n = CMat::from_fn(2, 2, |i, j| {
             Complex::new([[0.5, 0.2], [0.1, -0.9]][i][j], 0.0)
         });
-        let b = rs_mu_upper(&blocks, &n, None).unwrap();
+        let b = rs_mu_upper(&blocks, &n, None, 0.0).unwrap();
         let eig = nalgebra::DMatrix::from_fn(2, 2, |i, j| n[(i, j)].re)
             .complex_eigenvalues()
             .iter()

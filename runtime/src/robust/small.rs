@@ -23,6 +23,32 @@ pub(crate) fn from_real(m: MatRef<'_, f64>) -> CMat {
     CMat::from_fn(m.nrows(), m.ncols(), |i, j| Complex::new(m[(i, j)], 0.0))
 }
 
+/// A zero-copy faer view of a nalgebra complex matrix (both store `num_complex`'s
+/// `Complex<f64>` in column-major order).
+pub(crate) fn view(m: &CMat) -> MatRef<'_, c64> {
+    MatRef::from_column_major_slice(m.as_slice(), m.nrows(), m.ncols())
+}
+
+/// `op(a) · op(b)` (`op` the adjoint when the flag is set) by faer's matrix product: the
+/// scalings' objectives multiply matrices of the size of Δ (over a hundred channels on
+/// FIREBall), where nalgebra's generic complex product was the bottleneck.
+pub(crate) fn mul(a: &CMat, adjoint_a: bool, b: &CMat, adjoint_b: bool) -> CMat {
+    use faer::linalg::matmul::matmul;
+    let (va, vb) = (view(a), view(b));
+    let r = if adjoint_a { a.ncols() } else { a.nrows() };
+    let c = if adjoint_b { b.nrows() } else { b.ncols() };
+    let mut out = CMat::zeros(r, c);
+    let dst = faer::MatMut::from_column_major_slice_mut(out.as_mut_slice(), r, c);
+    let (one, acc, par) = (c64::new(1.0, 0.0), faer::Accum::Replace, faer::Par::Seq);
+    match (adjoint_a, adjoint_b) {
+        (false, false) => matmul(dst, acc, va, vb, one, par),
+        (true, false) => matmul(dst, acc, va.adjoint(), vb, one, par),
+        (false, true) => matmul(dst, acc, va, vb.adjoint(), one, par),
+        (true, true) => matmul(dst, acc, va.adjoint(), vb.adjoint(), one, par),
+    }
+    out
+}
+
 /// `(H + Hᴴ)/2`, to remove rounding asymmetry before a Hermitian eigensolver.
 pub(crate) fn hermitian_part(h: &CMat) -> CMat {
     (h + h.adjoint()) * Complex::new(0.5, 0.0)
@@ -40,24 +66,19 @@ pub(crate) fn top_eigen(h: &CMat) -> Result<(f64, CVec), LtiError> {
             context: "Hermitian matrix of a μ bound".into(),
         });
     }
-    let eig =
-        nalgebra::linalg::SymmetricEigen::try_new(hs, f64::EPSILON, 1000).ok_or_else(|| {
-            LtiError::Decomposition {
-                algorithm: "Hermitian eigendecomposition".into(),
-                detail: format!("no convergence ({n} × {n})"),
-            }
+    let eig = view(&hs)
+        .self_adjoint_eigen(faer::Side::Lower)
+        .map_err(|e| LtiError::Decomposition {
+            algorithm: "Hermitian eigendecomposition".into(),
+            detail: format!("{e:?} ({n} × {n})"),
         })?;
-    let (k, lam) =
-        eig.eigenvalues
-            .iter()
-            .enumerate()
-            .fold(
-                (0, f64::NEG_INFINITY),
-                |acc, (k, &l)| {
-                    if l > acc.1 { (k, l) } else { acc }
-                },
-            );
-    Ok((lam, eig.eigenvectors.column(k).into_owned()))
+    let sv = eig.S().column_vector();
+    let (k, lam) = (0..n).fold((0, f64::NEG_INFINITY), |acc, k| {
+        let l = faer::traits::math_utils::real(&sv[k]);
+        if l > acc.1 { (k, l) } else { acc }
+    });
+    let u = eig.U().col(k);
+    Ok((lam, CVec::from_fn(n, |i, _| u[i])))
 }
 
 /// The Cholesky factor `L` (lower triangular, positive real diagonal) of a Hermitian
@@ -152,9 +173,6 @@ pub(crate) fn eigenvalues(h: &CMat, what: &str) -> Result<Vec<Complex<f64>>, Lti
     let mut h = h.clone();
     balance(&mut h);
     let m = faer::Mat::<c64>::from_fn(n, n, |i, j| c64::new(h[(i, j)].re, h[(i, j)].im));
-    let e = m.eigenvalues().map_err(|e| LtiError::Decomposition {
-        algorithm: format!("eigenvalues of {what}"),
-        detail: format!("{e:?}"),
-    })?;
+    let e = crate::eig::complex_eigenvalues(m.as_ref(), what)?;
     Ok(e.into_iter().map(|z| Complex::new(z.re, z.im)).collect())
 }

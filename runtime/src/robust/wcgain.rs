@@ -17,7 +17,7 @@ use super::RobustError;
 use super::certificate::{BoundProblem, Certificate, Multiplier, certify};
 use super::gradient::DeltaGain;
 use super::montecarlo::sample_delta;
-use super::scalings::{FrequencyBound, RealBlocks, wc_gain_upper};
+use super::scalings::{FrequencyBound, RealBlocks, ScalingPlan, ScalingStructure, wc_gain_upper};
 use super::small::{CMat, from_faer, from_real};
 use crate::StateSpace;
 use crate::freqresp::FrequencyEvaluator;
@@ -47,6 +47,8 @@ pub struct WcGainOptions {
     pub margin: f64,
     /// Maximum number of certified frequency intervals (default 4000).
     pub max_intervals: usize,
+    /// The D,G scalings of the upper bound (default [`ScalingStructure::Auto`]).
+    pub scalings: ScalingStructure,
 }
 
 impl Default for WcGainOptions {
@@ -61,6 +63,7 @@ impl Default for WcGainOptions {
             upper_bound: true,
             margin: 1e-3,
             max_intervals: 4000,
+            scalings: ScalingStructure::Auto,
         }
     }
 }
@@ -87,7 +90,7 @@ pub struct WorstCaseGain {
 
 /// The skewed-μ problem of the full `M` (Δ channels first).
 struct WcProblem {
-    blocks: RealBlocks,
+    plan: ScalingPlan,
     sys: StateSpace,
     ev: FrequencyEvaluator,
     p: usize,
@@ -105,11 +108,19 @@ impl BoundProblem for WcProblem {
             Ok(from_faer(self.ev.eval(omega)?.as_ref()))
         }
     }
-    fn bound(&self, m: &CMat, warm: Option<&[f64]>) -> Result<Option<FrequencyBound>, RobustError> {
-        wc_gain_upper(&self.blocks, m, warm)
+    fn bound(
+        &self,
+        m: &CMat,
+        warm: Option<&[f64]>,
+        target: f64,
+    ) -> Result<Option<FrequencyBound>, RobustError> {
+        self.plan
+            .bound(warm, target, |b, w, t| wc_gain_upper(b, m, w, t))
     }
     fn multiplier(&self, theta: &[f64], level: f64) -> Multiplier {
-        self.blocks.wc_multiplier(theta, level, self.p, self.m)
+        self.plan
+            .blocks_of(theta)
+            .wc_multiplier(theta, level, self.p, self.m)
     }
 }
 
@@ -272,13 +283,13 @@ pub fn worst_case_gain(
     let q = sys.nchannels();
     let eq = equilibrate(m)?.system;
     let problem = WcProblem {
-        blocks: RealBlocks::from_channels(sys.channels()),
+        plan: ScalingPlan::new(RealBlocks::from_channels(sys.channels()), opts.scalings),
         ev: FrequencyEvaluator::new(&eq)?,
         p: m.noutputs() - q,
         m: m.ninputs() - q,
         sys: eq,
     };
-    let cert = certify(&problem, opts.margin, opts.max_intervals)?;
+    let cert = certify(&problem, opts.margin, opts.max_intervals, lower)?;
     out.upper = cert.level;
     out.upper_omega = cert.peak_omega;
     out.certificate = Some(cert);
