@@ -131,6 +131,17 @@ fn a_model_without_tunables_is_an_error() {
     assert!(err.contains("no tunable"), "{err}");
 }
 
+#[test]
+fn a_tolerance_outside_0_1_is_an_error() {
+    for bad in ["-0.1", "1.5", "NaN"] {
+        let flag = format!("--tolerance={bad}");
+        let out = skychain(&["tune", MODEL, &flag], None);
+        assert!(!out.status.success(), "--tolerance {bad} accepted");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("--tolerance must be in [0, 1)"), "{err}");
+    }
+}
+
 fn param(stage: &Value, name: &str) -> Value {
     stage["parameters"]
         .as_array()

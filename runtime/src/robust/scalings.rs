@@ -24,9 +24,12 @@
 //! Both objectives are maximum eigenvalues of matrices affine in `(D, G)`, so their
 //! derivative is a quadratic form `xᴴ dΦ x` in the top eigenvector: `Re tr(W_D dD) +
 //! Re tr(W_G dG)` with `W_D = z zᴴ − c w wᴴ`, `W_G = j(w zᴴ − z wᴴ)` (`w` the Δ-output part
-//! of `x`, `z` the Δ-input part of `M x`), chained through `D = L Lᴴ`, `G = L Ĝ Lᴴ`. They are minimised by
-//! BFGS with a weak-Wolfe line search, which copes with the non-smoothness of `λ_max`
-//! (Lewis–Overton); any `(D, G)` gives a valid bound, so optimality affects only tightness.
+//! of `x`, `z` the Δ-input part of `M x`), chained through `D = L Lᴴ`, `G = L Ĝ Lᴴ`. They
+//! are minimised by BFGS (limited-memory beyond 1000 parameters) with a weak-Wolfe line
+//! search, which copes with the non-smoothness of `λ_max` (Lewis–Overton); any `(D, G)`
+//! gives a valid bound, so optimality affects only tightness. Diagonal scalings (one block
+//! per channel, [`ScalingStructure`]) are a cheaper, more conservative choice for long
+//! repeated blocks.
 
 use nalgebra::Complex;
 
