@@ -76,6 +76,10 @@ pub struct TuneArgs {
     /// last 10 iterations (systune's `SoftTol`).
     #[arg(long, default_value_t = 1e-3)]
     tolerance: f64,
+    /// The level the optimiser drives the hard requirements to on the active scenarios (at
+    /// most 1): a little below 1 leaves room for the worst case found off them.
+    #[arg(long, default_value_t = 0.999)]
+    hard_target: f64,
     /// Run only this stage of the model's tuning procedure (`stage NAME: ...`), from the
     /// file's values (default: every stage, in order, each from the previous result).
     #[arg(long)]
@@ -485,6 +489,12 @@ fn tune_stage(
             args.tolerance
         ));
     }
+    if !(args.hard_target > 0.0 && args.hard_target <= 1.0) {
+        return Err(format!(
+            "--hard-target must be in (0, 1], got {}",
+            args.hard_target
+        ));
+    }
     let bridge = PlantBridge::new(plant).map_err(|e| e.to_string())?;
     if bridge.blocks().is_empty() {
         return Err(format!(
@@ -526,6 +536,7 @@ fn tune_stage(
             restarts: args.restarts.max(1),
             iteration_budget: args.max_iterations.map(|n| n.max(1)),
             tolerance: args.tolerance,
+            hard_target: args.hard_target,
             ..TuneOptions::default()
         },
         max_rounds: args.max_rounds.max(1),

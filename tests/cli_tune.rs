@@ -132,13 +132,20 @@ fn a_model_without_tunables_is_an_error() {
 }
 
 #[test]
-fn a_tolerance_outside_0_1_is_an_error() {
+fn out_of_range_tolerance_and_hard_target_are_errors() {
     for bad in ["-0.1", "1.5", "NaN"] {
         let flag = format!("--tolerance={bad}");
         let out = skychain(&["tune", MODEL, &flag], None);
         assert!(!out.status.success(), "--tolerance {bad} accepted");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains("--tolerance must be in [0, 1)"), "{err}");
+    }
+    for bad in ["0", "1.01"] {
+        let flag = format!("--hard-target={bad}");
+        let out = skychain(&["tune", MODEL, &flag], None);
+        assert!(!out.status.success(), "--hard-target {bad} accepted");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("--hard-target must be in (0, 1]"), "{err}");
     }
 }
 

@@ -400,6 +400,30 @@ fn binding_hard_constraint_is_satisfied() {
         "the constraint is active at the optimum: {}",
         r.constraint
     );
+    // With a target below 1 the binding constraint ends at the target, and the objective
+    // pays for it.
+    let target = 0.95;
+    let opts = TuneOptions {
+        hard_target: target,
+        ..options(2)
+    };
+    let t = tune(&both, &opts, None).expect("tuning succeeds");
+    eprintln!(
+        "target {target}: ‖W1 S‖ = {}, ‖KS‖ = {}",
+        t.objective, t.constraint
+    );
+    assert!(t.feasible);
+    assert!(
+        t.constraint <= target * (1.0 + 1e-6) && t.constraint >= target - 0.03,
+        "‖KS‖ = {}",
+        t.constraint
+    );
+    assert!(t.objective >= r.objective * (1.0 - 1e-3));
+    let bad = TuneOptions {
+        hard_target: 1.5,
+        ..options(1)
+    };
+    assert!(tune(&both, &bad, None).is_err());
 }
 
 #[test]

@@ -29,7 +29,7 @@ use nalgebra::Complex;
 use rayon::prelude::*;
 
 use super::RobustError;
-use super::small::{CMat, eigenvalues, from_real, is_negative_definite};
+use super::small::{CMat, eigenvalues, from_real, is_negative_definite, mul};
 use crate::StateSpace;
 use crate::freqresp::logspace;
 
@@ -58,9 +58,9 @@ impl Multiplier {
     pub fn normalise(&self, m: &CMat) -> CMat {
         let q = self.lh.nrows();
         let mut out = m.clone();
-        let top = &self.lh * m.rows(0, q);
+        let top = mul(&self.lh, false, &m.rows(0, q).into_owned(), false);
         out.rows_mut(0, q).copy_from(&top);
-        let left = out.columns(0, q) * &self.lh_inv;
+        let left = mul(&out.columns(0, q).into_owned(), false, &self.lh_inv, false);
         out.columns_mut(0, q).copy_from(&left);
         out
     }
@@ -69,8 +69,8 @@ impl Multiplier {
     /// first).
     pub fn phi(&self, m: &CMat) -> CMat {
         let m = self.normalise(m);
-        let ms = m.adjoint() * &self.s;
-        m.adjoint() * &self.q * &m + &ms + ms.adjoint() + &self.r
+        let ms = mul(&m, true, &self.s, false);
+        mul(&mul(&m, true, &self.q, false), false, &m, false) + &ms + ms.adjoint() + &self.r
     }
 }
 

@@ -48,6 +48,10 @@ pub struct TuneOptions {
     pub tolerance: f64,
     /// Maximum continuation steps for hard constraints (default 20).
     pub max_continuation_steps: usize,
+    /// The level the descent drives the hard requirements to (default 1, the requirement
+    /// itself). A value a little below 1 leaves room for the worst case that a robust
+    /// tuning's check finds off the active set; feasibility is still `≤ 1`.
+    pub hard_target: f64,
     /// Total optimiser iterations of one run, stabilisation and every descent together
     /// (`None`, the default: only the limits above). A short tune that improves a design
     /// without converging; a run stops at the first check past its budget.
@@ -64,6 +68,7 @@ impl Default for TuneOptions {
             max_stabilisation_iterations: 300,
             tolerance: 1e-6,
             max_continuation_steps: 20,
+            hard_target: 1.0,
             iteration_budget: None,
         }
     }
@@ -168,6 +173,12 @@ pub fn tune_from(
         return Err(SynthesisError::InvalidProblem(format!(
             "initial parameter vector: {} finite values expected",
             problem.nparams()
+        )));
+    }
+    if !(opts.hard_target > 0.0 && opts.hard_target <= 1.0) {
+        return Err(SynthesisError::InvalidProblem(format!(
+            "hard-requirement target must be in (0, 1], got {}",
+            opts.hard_target
         )));
     }
     let restarts = opts.restarts.max(1);
@@ -405,11 +416,11 @@ fn run(
         },
         (false, _) => Scalarisation {
             soft_weight: 0.0,
-            hard_weight: 1.0,
+            hard_weight: 1.0 / opts.hard_target,
         },
         (true, true) => Scalarisation {
             soft_weight: 1.0 / f.max(1e-300),
-            hard_weight: 1.0,
+            hard_weight: 1.0 / opts.hard_target,
         },
     };
     let mut values = first.values;
@@ -436,14 +447,15 @@ fn run(
         if steps >= opts.max_continuation_steps || remaining(opts, iterations, usize::MAX) == 0 {
             break;
         }
-        if g <= 1.0 + FEASIBILITY_TOL {
-            let done = g_prev <= 1.0 + FEASIBILITY_TOL && f >= f_prev * (1.0 - 1e-4);
+        let met = opts.hard_target * (1.0 + FEASIBILITY_TOL);
+        if g <= met {
+            let done = g_prev <= met && f >= f_prev * (1.0 - 1e-4);
             scal.soft_weight = 1.0 / f.max(1e-300);
             if done {
                 break;
             }
         } else {
-            let phi = (scal.soft_weight * f).max(g);
+            let phi = (scal.soft_weight * f).max(g * scal.hard_weight);
             scal.soft_weight /= phi;
             if scal.soft_weight < 1e-12 {
                 break;
