@@ -28,12 +28,16 @@ fn decomposition(context: &str, e: evd::EvdError) -> LtiError {
     }
 }
 
-/// Eigenvalues of a real square matrix, in the order of its real Schur form (complex
-/// pairs are exact conjugates). `context` names the matrix in the error.
-pub fn real_eigenvalues(a: MatRef<'_, f64>, context: &str) -> Result<Vec<c64>, LtiError> {
+/// `(Re λ, Im λ, U)` of [`real_evd`].
+type RealEvd = (Vec<f64>, Vec<f64>, Mat<f64>);
+
+/// faer's real eigendecomposition: `(Re λ, Im λ)` in Schur order, and the real right
+/// eigenvector matrix when `vectors` (a pair `a ± bj` stored as columns `u_k`, `u_{k+1}`
+/// of the vectors `u_k ± j u_{k+1}`). `None` for an empty matrix.
+fn real_evd(a: MatRef<'_, f64>, vectors: bool, context: &str) -> Result<Option<RealEvd>, LtiError> {
     let n = a.nrows();
     if n == 0 {
-        return Ok(Vec::new());
+        return Ok(None);
     }
     if !a.is_all_finite() {
         return Err(LtiError::NonFinite {
@@ -43,72 +47,47 @@ pub fn real_eigenvalues(a: MatRef<'_, f64>, context: &str) -> Result<Vec<c64>, L
     let par = faer::get_global_parallelism();
     let mut re = faer::diag::Diag::<f64>::zeros(n);
     let mut im = faer::diag::Diag::<f64>::zeros(n);
+    let mut u = Mat::<f64>::zeros(if vectors { n } else { 0 }, if vectors { n } else { 0 });
     let spec = params::<f64>();
-    let req = evd::evd_scratch::<f64>(
-        n,
-        ComputeEigenvectors::No,
-        ComputeEigenvectors::No,
-        par,
-        spec,
-    );
+    let want = if vectors {
+        ComputeEigenvectors::Yes
+    } else {
+        ComputeEigenvectors::No
+    };
+    let req = evd::evd_scratch::<f64>(n, ComputeEigenvectors::No, want, par, spec);
     let mut buf = MemBuffer::new(req);
     evd::evd_real(
         a,
         re.as_mut(),
         im.as_mut(),
         None,
-        None,
+        vectors.then(|| u.as_mut()),
         par,
         MemStack::new(&mut buf),
         spec,
     )
     .map_err(|e| decomposition(context, e))?;
-    Ok(re
-        .column_vector()
-        .iter()
-        .zip(im.column_vector().iter())
-        .map(|(&r, &i)| c64::new(r, i))
-        .collect())
+    let re: Vec<f64> = re.column_vector().iter().copied().collect();
+    let im: Vec<f64> = im.column_vector().iter().copied().collect();
+    Ok(Some((re, im, u)))
+}
+
+/// Eigenvalues of a real square matrix, in the order of its real Schur form (complex
+/// pairs are exact conjugates). `context` names the matrix in the error.
+pub fn real_eigenvalues(a: MatRef<'_, f64>, context: &str) -> Result<Vec<c64>, LtiError> {
+    Ok(real_evd(a, false, context)?
+        .map(|(re, im, _)| re.iter().zip(&im).map(|(&r, &i)| c64::new(r, i)).collect())
+        .unwrap_or_default())
 }
 
 /// Eigenvalues and right eigenvectors of a real square matrix: `(λ, V)` with
 /// `A V[:, k] = λ_k V[:, k]` (complex; a conjugate pair has conjugate vectors, each of unit
 /// 2-norm as faer normalises them). `context` names the matrix in the error.
 pub fn real_eigen(a: MatRef<'_, f64>, context: &str) -> Result<(Vec<c64>, Mat<c64>), LtiError> {
-    let n = a.nrows();
-    if n == 0 {
+    let Some((re, im, u)) = real_evd(a, true, context)? else {
         return Ok((Vec::new(), Mat::zeros(0, 0)));
-    }
-    if !a.is_all_finite() {
-        return Err(LtiError::NonFinite {
-            context: format!("eigenvectors ({context})"),
-        });
-    }
-    let par = faer::get_global_parallelism();
-    let mut re = faer::diag::Diag::<f64>::zeros(n);
-    let mut im = faer::diag::Diag::<f64>::zeros(n);
-    let mut u = Mat::<f64>::zeros(n, n);
-    let spec = params::<f64>();
-    let req = evd::evd_scratch::<f64>(
-        n,
-        ComputeEigenvectors::No,
-        ComputeEigenvectors::Yes,
-        par,
-        spec,
-    );
-    let mut buf = MemBuffer::new(req);
-    evd::evd_real(
-        a,
-        re.as_mut(),
-        im.as_mut(),
-        None,
-        Some(u.as_mut()),
-        par,
-        MemStack::new(&mut buf),
-        spec,
-    )
-    .map_err(|e| decomposition(context, e))?;
-    // A pair λ = a ± bj is stored as (a, b), (a, −b) with the vectors u_k ± j u_{k+1}.
+    };
+    let n = re.len();
     let mut values = vec![c64::new(0.0, 0.0); n];
     let mut v = Mat::<c64>::zeros(n, n);
     let mut k = 0;

@@ -29,6 +29,7 @@
 
 pub mod certificate;
 pub mod channels;
+mod descent;
 pub mod error;
 pub mod gradient;
 pub mod montecarlo;
