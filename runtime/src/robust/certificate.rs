@@ -259,7 +259,9 @@ pub struct CertifiedInterval {
     pub lo: f64,
     /// Upper end, rad/s (`∞` for the last interval, which includes `ω = ∞`).
     pub hi: f64,
-    /// The scaling parameters used on the interval.
+    /// The scaling parameters used on the interval: full blocks (`Σ 2 r_b²` values) or,
+    /// under [`super::scalings::ScalingStructure::Auto`] on a large Δ, diagonal ones
+    /// (`2q` values), told apart by the length.
     pub theta: Vec<f64>,
 }
 
