@@ -29,9 +29,9 @@ use nalgebra::Complex;
 use rayon::prelude::*;
 
 use super::RobustError;
-use super::small::{CMat, eigenvalues, from_real, is_negative_definite, mul};
+use super::small::{CMat, eigenvalues, from_faer, from_real, is_negative_definite, mul};
 use crate::StateSpace;
-use crate::freqresp::logspace;
+use crate::freqresp::{FrequencyEvaluator, logspace};
 
 /// A constant multiplier `Π = [[Q, S], [Sᴴ, R]]` on `(outputs, inputs)` of a system, in
 /// normalised coordinates: the first `q` outputs of the system are premultiplied by `Lᴴ`
@@ -237,8 +237,17 @@ const SWEEP_SLACK: f64 = 1.1;
 pub(crate) trait BoundProblem: Sync {
     /// The (equilibrated) system whose inequality is certified.
     fn system(&self) -> &StateSpace;
+    /// The frequency-response evaluator of [`BoundProblem::system`].
+    fn evaluator(&self) -> &FrequencyEvaluator;
     /// Its frequency response at ω (`M(∞) = D`).
-    fn response(&self, omega: f64) -> Result<CMat, RobustError>;
+    fn response(&self, omega: f64) -> Result<CMat, RobustError> {
+        let ev = self.evaluator();
+        if omega.is_infinite() {
+            Ok(from_real(ev.d()))
+        } else {
+            Ok(from_faer(ev.eval(omega)?.as_ref()))
+        }
+    }
     /// The optimised bound at one response value, from warm scalings; `None` if infinite.
     /// The optimiser may stop once the bound is at most `target` (`0`: minimise fully).
     fn bound(

@@ -22,7 +22,7 @@ use super::RobustError;
 use super::certificate::{BoundProblem, Certificate, Multiplier, certify};
 use super::montecarlo::sample_delta;
 use super::scalings::{FrequencyBound, RealBlocks, ScalingPlan, ScalingStructure, rs_mu_upper};
-use super::small::{CMat, from_faer, from_real};
+use super::small::CMat;
 use crate::freqresp::FrequencyEvaluator;
 use crate::scaling::equilibrate;
 use crate::uncertain::UncertainSystem;
@@ -96,12 +96,8 @@ impl BoundProblem for RsProblem {
     fn system(&self) -> &StateSpace {
         &self.sys
     }
-    fn response(&self, omega: f64) -> Result<CMat, RobustError> {
-        if omega.is_infinite() {
-            Ok(from_real(self.ev.d()))
-        } else {
-            Ok(from_faer(self.ev.eval(omega)?.as_ref()))
-        }
+    fn evaluator(&self) -> &FrequencyEvaluator {
+        &self.ev
     }
     fn bound(
         &self,

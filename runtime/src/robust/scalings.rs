@@ -725,8 +725,8 @@ pub fn wc_gain_upper(
 /// at a relative cost in the bound of order `ρ θ²` (1e-4 for θ = 10).
 const REGULARISATION: f64 = 1e-6;
 
-/// [`descent::minimise`] of the regularised `f` (see [`REGULARISATION`]); returns the point and the
-/// unregularised value there.
+/// [`descent::minimise`] of the regularised `f` (see [`REGULARISATION`]); returns the
+/// point and the unregularised value there.
 fn minimise_regularised<F>(
     blocks: &RealBlocks,
     mut f: F,

@@ -18,7 +18,7 @@ use super::certificate::{BoundProblem, Certificate, Multiplier, certify};
 use super::gradient::DeltaGain;
 use super::montecarlo::sample_delta;
 use super::scalings::{FrequencyBound, RealBlocks, ScalingPlan, ScalingStructure, wc_gain_upper};
-use super::small::{CMat, from_faer, from_real};
+use super::small::CMat;
 use crate::StateSpace;
 use crate::freqresp::FrequencyEvaluator;
 use crate::scaling::equilibrate;
@@ -101,12 +101,8 @@ impl BoundProblem for WcProblem {
     fn system(&self) -> &StateSpace {
         &self.sys
     }
-    fn response(&self, omega: f64) -> Result<CMat, RobustError> {
-        if omega.is_infinite() {
-            Ok(from_real(self.ev.d()))
-        } else {
-            Ok(from_faer(self.ev.eval(omega)?.as_ref()))
-        }
+    fn evaluator(&self) -> &FrequencyEvaluator {
+        &self.ev
     }
     fn bound(
         &self,
