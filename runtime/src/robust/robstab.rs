@@ -113,28 +113,60 @@ impl BoundProblem for RsProblem {
     }
 }
 
-/// `Some((Re, |Im|))` of the rightmost pole when `F_u(M, Δ(δ))` is unstable (an ill-posed
-/// point counts as unstable, with `∞`), `None` when stable.
-fn instability(sys: &UncertainSystem, delta: &[f64]) -> Result<Option<(f64, f64)>, RobustError> {
+/// What the closed loop `F_u(M, Δ(δ))` is at one point of a ray.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Probe {
+    Stable,
+    /// Unstable: `Re` and `|Im|` of the rightmost pole (an ill-posed point counts as
+    /// unstable, with `∞`).
+    Unstable(f64, f64),
+    /// The point could not be evaluated (a decomposition did not converge, a non-finite
+    /// realisation...): far outside the box the closed loop can be numerically wild. It is
+    /// neither stable nor destabilising; a ray ends there.
+    Unevaluable,
+}
+
+/// Probes `F_u(M, Δ(δ))`. Numerical failures become [`Probe::Unevaluable`]; errors that
+/// mean a defect of the system (sizes, unknown signals) are passed on.
+fn probe(sys: &UncertainSystem, delta: &[f64]) -> Result<Probe, RobustError> {
+    let numerical = |e: &LtiError| {
+        matches!(
+            e,
+            LtiError::NonFinite { .. }
+                | LtiError::NonConvergence { .. }
+                | LtiError::Decomposition { .. }
+                | LtiError::Singular { .. }
+        )
+    };
     let g = match sys.at_delta(delta) {
         Ok(g) => g,
-        Err(LtiError::IllPosed { .. }) => return Ok(Some((f64::INFINITY, f64::INFINITY))),
+        Err(LtiError::IllPosed { .. }) => return Ok(Probe::Unstable(f64::INFINITY, f64::INFINITY)),
+        Err(e) if numerical(&e) => return Ok(Probe::Unevaluable),
         Err(e) => return Err(e.into()),
     };
-    let poles = crate::analysis::poles(&g)?;
+    let poles = match crate::analysis::poles(&g) {
+        Ok(p) => p,
+        Err(e) if numerical(&e) => return Ok(Probe::Unevaluable),
+        Err(e) => return Err(e.into()),
+    };
     let worst = poles.iter().copied().max_by(|a, b| a.re.total_cmp(&b.re));
-    Ok(worst.and_then(|z| (z.re > 1e-11 * z.norm() + 1e-300).then_some((z.re, z.im.abs()))))
+    Ok(match worst {
+        Some(z) if z.re > 1e-11 * z.norm() + 1e-300 => Probe::Unstable(z.re, z.im.abs()),
+        _ => Probe::Stable,
+    })
 }
 
 fn scaled(v: &[f64], k: f64) -> Vec<f64> {
     v.iter().map(|x| x * k).collect()
 }
 
-/// The first destabilising `κ` along `v` in `(k0, cap]`: `(κ_stable, κ_unstable)` bracketing
-/// the crossing to 1e-12 relative, or `None`.
+/// The first destabilising `κ` along a ray in `(k0, cap]`, `at(κ)` probing the point `κ v`:
+/// `(κ_stable, κ_unstable)` bracketing the crossing to 1e-12 relative, or `None`. The scan
+/// ends at the first unevaluable point (no crossing on that ray); an unevaluable point met
+/// while bisecting ends the bisection with the bracket found so far, whose unstable end
+/// was evaluated.
 fn ray_crossing(
-    sys: &UncertainSystem,
-    v: &[f64],
+    mut at: impl FnMut(f64) -> Result<Probe, RobustError>,
     k0: f64,
     cap: f64,
 ) -> Result<Option<(f64, f64)>, RobustError> {
@@ -143,19 +175,22 @@ fn ray_crossing(
     let mut k = k0;
     while k < cap {
         k = (k * 1.02).min(cap);
-        if instability(sys, &scaled(v, k))?.is_some() {
-            hi = Some(k);
-            break;
+        match at(k)? {
+            Probe::Unstable(..) => {
+                hi = Some(k);
+                break;
+            }
+            Probe::Unevaluable => return Ok(None),
+            Probe::Stable => lo = k,
         }
-        lo = k;
     }
     let Some(mut hi) = hi else { return Ok(None) };
     while hi - lo > 1e-12 * hi {
         let mid = 0.5 * (lo + hi);
-        if instability(sys, &scaled(v, mid))?.is_some() {
-            hi = mid;
-        } else {
-            lo = mid;
+        match at(mid)? {
+            Probe::Unstable(..) => hi = mid,
+            Probe::Stable => lo = mid,
+            Probe::Unevaluable => break,
         }
     }
     Ok(Some((lo, hi)))
@@ -167,7 +202,8 @@ fn ray_margin(sys: &UncertainSystem, v: &[f64], k0: f64, cap: f64) -> Result<f64
     if nv == 0.0 {
         return Ok(f64::INFINITY);
     }
-    Ok(ray_crossing(sys, v, k0 / nv, cap / nv)?.map_or(f64::INFINITY, |(_, hi)| hi * nv))
+    let crossing = ray_crossing(|k| probe(sys, &scaled(v, k)), k0 / nv, cap / nv)?;
+    Ok(crossing.map_or(f64::INFINITY, |(_, hi)| hi * nv))
 }
 
 /// The robust stability margin bounds of `sys` (see the module documentation). Fails with
@@ -294,16 +330,19 @@ pub fn robust_stability(
     }
     // The verified point.
     let nv = v.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
-    let Some((_, khi)) = ray_crossing(sys, &v, k0 / nv, 2.0 * best / nv)? else {
+    let crossing = ray_crossing(|k| probe(sys, &scaled(&v, k)), k0 / nv, 2.0 * best / nv)?;
+    let Some((_, khi)) = crossing else {
         return Ok(out);
     };
     let mut point = scaled(&v, khi * (1.0 + opts.verify_factor));
-    let mut pole = instability(sys, &point)?;
-    if pole.is_none() {
+    let mut pole = probe(sys, &point)?;
+    if !matches!(pole, Probe::Unstable(..)) {
         point = scaled(&v, khi);
-        pole = instability(sys, &point)?;
+        pole = probe(sys, &point)?;
     }
-    let Some((_, w)) = pole else { return Ok(out) };
+    let Probe::Unstable(_, w) = pole else {
+        return Ok(out);
+    };
     out.upper = point.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
     out.omega = w;
     out.destabilizing_physical = Some(
@@ -315,4 +354,58 @@ pub fn robust_stability(
     );
     out.destabilizing_delta = Some(point);
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A ray that is stable up to 2, unstable on (2, 3) and unevaluable from 3.
+    fn toy(k: f64) -> Result<Probe, RobustError> {
+        Ok(if k >= 3.0 {
+            Probe::Unevaluable
+        } else if k > 2.0 {
+            Probe::Unstable(k - 2.0, 1.0)
+        } else {
+            Probe::Stable
+        })
+    }
+
+    #[test]
+    fn a_ray_crossing_is_bracketed_before_the_unevaluable_region() {
+        let (lo, hi) = ray_crossing(toy, 1.0, 100.0).unwrap().unwrap();
+        assert!(lo <= 2.0 && hi > 2.0 && hi - lo <= 1e-11 * hi, "{lo} {hi}");
+    }
+
+    #[test]
+    fn an_unevaluable_point_ends_the_ray_without_a_crossing() {
+        // Starting beyond the unstable window: the first probes are unevaluable.
+        assert_eq!(ray_crossing(toy, 3.5, 100.0).unwrap(), None);
+        // A ray that is stable, then unevaluable, then unstable: the scan stops at the
+        // unevaluable point and reports nothing.
+        let wild = |k: f64| -> Result<Probe, RobustError> {
+            Ok(match k {
+                k if k < 2.0 => Probe::Stable,
+                k if k < 2.5 => Probe::Unevaluable,
+                _ => Probe::Unstable(1.0, 0.0),
+            })
+        };
+        assert_eq!(ray_crossing(wild, 1.0, 100.0).unwrap(), None);
+    }
+
+    #[test]
+    fn an_unevaluable_point_inside_the_bracket_keeps_the_evaluated_unstable_end() {
+        // Stable below 2, unevaluable on [2, 2.001), unstable above: the scan's step lands
+        // on an unstable point, the bisection then meets the unevaluable band.
+        let band = |k: f64| -> Result<Probe, RobustError> {
+            Ok(match k {
+                k if k < 2.0 => Probe::Stable,
+                k if k < 2.001 => Probe::Unevaluable,
+                _ => Probe::Unstable(1.0, 0.0),
+            })
+        };
+        let (lo, hi) = ray_crossing(band, 1.0, 100.0).unwrap().unwrap();
+        assert!(lo < 2.0 && hi >= 2.001, "{lo} {hi}");
+        assert!(matches!(band(hi).unwrap(), Probe::Unstable(..)));
+    }
 }
