@@ -6,16 +6,21 @@
 //!
 //! Before each analysis the uncertain system is restricted to the channels concerned (a
 //! requirement's and the Δ channels, or for stability the Δ channels only: a mode they do
-//! not see is a fixed nominal pole) and cleared of the modes at s = 0 hidden from all of
-//! them (a free yaw, integrators cancelled by zeros), which no δ can move. Modes at s = 0
+//! not see is a fixed nominal pole) and cleared of the modes hidden from all of them, which
+//! no δ can move: the structurally hidden ones (a weighting filter of another requirement)
+//! when stable, and those at s = 0 (a free yaw, integrators cancelled by zeros). Modes at s = 0
 //! hidden only at each δ (a non-minimal LFT) are removed point by point by the worst-case
 //! gain's evaluations; the certified upper bound then cannot be computed (a pole of `M` on
 //! the axis) and is reported as `null`, with the reason in the text output.
 //!
 //! JSON (`--json`), stable keys: `model`, `requirements` [{`name`, `lower`, `upper`
 //! (`null` when infinite or not computed), `omega` (rad/s, `null` at infinite frequency),
-//! `worst` {parameter: physical value (SI, radians)}}], `stability_margin` {`lower`,
-//! `upper`, `omega` (rad/s), `destabilizing` {parameter: physical value} or `null`} (the
+//! `upper_omega` (rad/s: where the per-frequency upper bound peaks, or where its
+//! certificate failed when `upper` is `null`; `null` when not computed), `boxes` (sub-boxes
+//! of the upper bound: 1 without `--split`, 0 when not computed), `worst` {parameter:
+//! physical value (SI, radians)}}], `stability_margin` {`lower`, `upper`, `omega` (rad/s,
+//! of the destabilising point's crossing pole), `mu_omega` (rad/s, where the μ bound behind
+//! `lower` peaks), `destabilizing` {parameter: physical value} or `null`} (the
 //! margin is in units of the normalised box: 1 is the declared ranges; `null` when skipped
 //! or when it cannot be computed, then `stability_error` says why), `seconds`.
 
@@ -27,9 +32,10 @@ use clap::Args;
 use faer::{Mat, c64};
 use serde_json::{Map, Value, json};
 use skychain_runtime::StateSpace;
+use skychain_runtime::analysis::remove_structurally_hidden;
 use skychain_runtime::robust::{
-    RobstabOptions, RobustError, RobustStability, WcGainOptions, WorstCaseGain, robust_stability,
-    select_channels, worst_case_gain,
+    RobstabOptions, RobustError, RobustStability, SplitOptions, WcGainOptions, WorstCaseGain,
+    robust_stability, select_channels, worst_case_gain,
 };
 use skychain_runtime::scaling::equilibrate;
 use skychain_runtime::uncertain::{UncertainParameter, UncertainSystem};
@@ -52,6 +58,12 @@ pub struct RobustArgs {
     /// Analyse only this requirement (repeatable; default: all).
     #[arg(long = "requirement", value_name = "NAME")]
     requirements: Vec<String>,
+    /// Branch and bound for the upper bounds: split the parameter box into at most this
+    /// many sub-boxes, certified one by one, until the upper bound is within 5 % of the
+    /// lower one (1: the whole box only). Each sub-box costs a certificate.
+    #[arg(long, value_name = "BOXES", default_value_t = 1,
+          value_parser = clap::value_parser!(u32).range(1..))]
+    split: u32,
     /// Seed of the random starts and directions (same seed, same result).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -64,15 +76,31 @@ pub struct RobustArgs {
 /// `analyze`).
 const HIDDEN_TOL: f64 = 1e-15;
 
-/// `sys` without its modes at s = 0 hidden from all its channels (Δ and external), and the
-/// number of states removed. The Δ channels are among the channels tested, so a removed
-/// mode stays hidden, and at s = 0, for every δ.
+/// `sys` without the modes hidden from all its channels (Δ and external), and the number
+/// of states removed: first the structurally hidden states (exact; only when their poles
+/// are stable or at zero: they are fixed poles of every `F_u(M, Δ)`), then the modes at
+/// s = 0 found hidden numerically. The Δ channels are among the channels tested, so a
+/// removed mode stays hidden, and fixed, for every δ. (A stable hidden mode left in would
+/// put a fixed eigenvalue in every certificate Hamiltonian, which the imaginary-axis test
+/// of a badly scaled `M` can take for a crossing.)
 ///
 /// The compiler's realisations are badly scaled (entries from 1e-30 to 1e11), so the test
 /// is made on a copy balanced by an exact state similarity and with every input column and
 /// output row scaled to a largest entry of 1; the reduction (a state projection) is then
 /// mapped back to the original channel scaling. The reduced LFT is checked against the
 /// original at a few parameter points and frequencies; if they differ, nothing is removed.
+fn without_hidden_modes(sys: &UncertainSystem) -> Result<(UncertainSystem, usize), String> {
+    let err = |e: skychain_runtime::LtiError| e.to_string();
+    let (m0, structural) =
+        remove_structurally_hidden(sys.interconnection(), HIDDEN_TOL).map_err(err)?;
+    let sys = &UncertainSystem::new(m0, sys.parameters().to_vec(), sys.channels().to_vec())
+        .map_err(err)?;
+    let (reduced, numerical) = without_hidden_zero_modes(sys)?;
+    Ok((reduced, structural + numerical))
+}
+
+/// The numerical step of [`without_hidden_modes`]: the modes at s = 0 hidden from all the
+/// channels of `sys`.
 fn without_hidden_zero_modes(sys: &UncertainSystem) -> Result<(UncertainSystem, usize), String> {
     let err = |e: skychain_runtime::LtiError| e.to_string();
     let m = equilibrate(sys.interconnection()).map_err(err)?.system;
@@ -250,6 +278,24 @@ fn bound_text(x: f64) -> String {
     }
 }
 
+/// The frequency where the certified upper bound peaks, or where its certificate failed
+/// (`null` when not computed or at infinite frequency).
+fn upper_omega(r: &RequirementResult) -> Value {
+    if r.wc.certificate.is_none() {
+        return Value::Null;
+    }
+    num(r.wc.upper_omega)
+}
+
+/// The number of sub-boxes of the upper bound (1 without splitting, 0 when not computed).
+fn boxes(r: &RequirementResult) -> usize {
+    match (&r.wc.split, &r.wc.certificate) {
+        (Some(s), _) => s.boxes.len(),
+        (None, Some(_)) => 1,
+        (None, None) => 0,
+    }
+}
+
 struct RequirementResult {
     name: String,
     wc: WorstCaseGain,
@@ -305,7 +351,7 @@ pub fn run(args: &RobustArgs) -> Result<ExitCode, String> {
         progress.message("robust stability margin".into());
         let t0 = Instant::now();
         let sys = select_channels(&closed, &[], &[]).map_err(|e| e.to_string())?;
-        let (sys, hidden) = without_hidden_zero_modes(&sys)?;
+        let (sys, hidden) = without_hidden_modes(&sys)?;
         let opts = RobstabOptions {
             seed: args.seed,
             ..RobstabOptions::default()
@@ -324,10 +370,14 @@ pub fn run(args: &RobustArgs) -> Result<ExitCode, String> {
         progress.message(format!("worst-case gain of `{}`", r.name));
         let t0 = Instant::now();
         let sys = select_channels(&closed, &r.inputs, &r.outputs).map_err(|e| e.to_string())?;
-        let (sys, hidden) = without_hidden_zero_modes(&sys)?;
+        let (sys, hidden) = without_hidden_modes(&sys)?;
         let opts = WcGainOptions {
             seed: args.seed,
             upper_bound: !args.no_upper,
+            split: SplitOptions {
+                max_boxes: args.split as usize,
+                ..SplitOptions::default()
+            },
             ..WcGainOptions::default()
         };
         let fail = |e: RobustError| format!("requirement `{}`: worst-case gain: {e}", r.name);
@@ -368,6 +418,8 @@ pub fn run(args: &RobustArgs) -> Result<ExitCode, String> {
                     "lower": num(r.wc.lower),
                     "upper": num(r.wc.upper),
                     "omega": num(r.wc.omega),
+                    "upper_omega": upper_omega(r),
+                    "boxes": boxes(r),
                     "worst": named(&params, &r.wc.worst_physical),
                 })
             })
@@ -377,6 +429,7 @@ pub fn run(args: &RobustArgs) -> Result<ExitCode, String> {
                 "lower": num(rs.lower),
                 "upper": num(rs.upper),
                 "omega": num(rs.omega),
+                "mu_omega": num(rs.mu_peak_omega),
                 "destabilizing": rs
                     .destabilizing_physical
                     .as_ref()
@@ -407,7 +460,7 @@ pub fn run(args: &RobustArgs) -> Result<ExitCode, String> {
     );
     if let Some((rs, hidden, secs)) = &stability {
         println!(
-            "robust stability margin: [{}, {}] (1 = the declared ranges) at {} rad/s ({} hidden poles at s = 0 removed; {:.2} s)",
+            "robust stability margin: [{}, {}] (1 = the declared ranges) at {} rad/s ({} hidden poles removed; {:.2} s)",
             bound_text(rs.lower),
             bound_text(rs.upper),
             bound_text(rs.omega),
@@ -437,11 +490,23 @@ pub fn run(args: &RobustArgs) -> Result<ExitCode, String> {
             r.seconds
         );
         println!("    worst: {}", point_text(&params, &r.wc.worst_physical));
+        if r.wc.certificate.is_some() {
+            let what = if r.wc.upper.is_finite() {
+                "peaks"
+            } else {
+                "fails"
+            };
+            println!(
+                "    upper bound {what} at {} rad/s over {} sub-box(es)",
+                bound_text(r.wc.upper_omega),
+                boxes(r)
+            );
+        }
         if let Some(why) = &r.upper_failure {
             println!("    no certified upper bound: {why}");
         }
         if r.hidden > 0 {
-            println!("    ({} hidden poles at s = 0 removed)", r.hidden);
+            println!("    ({} hidden poles removed)", r.hidden);
         }
     }
     println!("{:.2} s", seconds);

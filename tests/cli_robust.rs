@@ -77,9 +77,11 @@ fn asymmetric_range_in_physical_units() {
     assert!((f(&r["lower"]) - 0.8).abs() < 1e-9, "{r}");
     assert!((f(&r["worst"]["a"]) - 0.5).abs() < 1e-9, "{r}");
     assert!(f(&r["omega"]).abs() < 1e-6, "{r}");
-    if let Some(up) = r["upper"].as_f64() {
-        assert!(up >= 0.8, "{r}");
-    }
+    // The whole box certifies within 0.2 % of the attained gain, at the same frequency.
+    let up = f(&r["upper"]);
+    assert!((0.8..=0.8 * 1.002).contains(&up), "{r}");
+    assert_eq!(r["boxes"], 1, "{r}");
+    assert!(f(&r["upper_omega"]).abs() < 1e-6, "{r}");
     let (_, _, c) = skychain_runtime::uncertain::normalisation_coefficients(1.0, 0.5, 4.0);
     let kcrit = -1.0 / c;
     let sm = &v["stability_margin"];
@@ -142,6 +144,11 @@ fn text_output_and_errors() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("no requirement `nope`"), "{err}");
+
+    let out = skychain(&["robust", path.to_str().unwrap(), "--split", "0"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--split"), "{err}");
 
     let out = skychain(&["robust", "tests/models/run/missing.chain", "--json"]);
     assert!(!out.status.success());

@@ -229,6 +229,102 @@ impl UncertainSystem {
     pub fn nominal(&self) -> Result<StateSpace, LtiError> {
         self.at_delta(&vec![0.0; self.parameters.len()])
     }
+
+    /// The same uncertain system over the sub-box `lo ≤ δ ≤ hi` of its normalised box
+    /// (`−1 ≤ lo_i < hi_i ≤ 1`), renormalised: `δ = c + r δ'` with `c = (lo + hi)/2`,
+    /// `r = (hi − lo)/2` and `δ' ∈ [−1, 1]`.
+    ///
+    /// With `Δ = Δ_c + R^{1/2} Δ' R^{1/2}` (`Δ_c = Δ(c)`, `R = Δ(r)`), the new interconnection
+    /// is `F_u(M_aug, Δ_c)`: `M_aug` has `M`'s Δ inputs fed `w_c + R^{1/2} w'` and a copy
+    /// `z' = R^{1/2} z` of its Δ outputs, so `F_u(M', Δ(δ')) = F_u(M, Δ(c + r δ'))` exactly
+    /// (same states, same channel layout). Each parameter's new range is the image of its
+    /// sub-interval: a bilinear map composed with an affine one is bilinear and is fixed by
+    /// three points, so [`UncertainParameter::to_physical`] of the new parameter at `δ'`
+    /// equals the old one at `c + r δ'`. Fails with [`LtiError::IllPosed`] when
+    /// `I − M₁₁(∞) Δ_c` is singular.
+    pub fn restricted(&self, lo: &[f64], hi: &[f64]) -> Result<Self, LtiError> {
+        let k = self.parameters.len();
+        if lo.len() != k || hi.len() != k {
+            return Err(LtiError::DimensionMismatch {
+                context: "sub-box bounds".into(),
+                expected: format!("{k} lower and upper values"),
+                found: format!("{} and {}", lo.len(), hi.len()),
+            });
+        }
+        if let Some(i) = (0..k).find(|&i| !(-1.0 <= lo[i] && lo[i] < hi[i] && hi[i] <= 1.0)) {
+            return Err(LtiError::InvalidArgument(format!(
+                "sub-box of `{}`: need −1 ≤ lo < hi ≤ 1, got [{}, {}]",
+                self.parameters[i].name, lo[i], hi[i]
+            )));
+        }
+        let centre: Vec<f64> = (0..k).map(|i| 0.5 * (lo[i] + hi[i])).collect();
+        let root: Vec<f64> = (0..k).map(|i| (0.5 * (hi[i] - lo[i])).sqrt()).collect();
+        let q = self.channels.len();
+        let (m, (nu, ny)) = (&self.m, (self.m.ninputs(), self.m.noutputs()));
+        // Inputs [w_c; w'; d] → M's inputs [w_c + R^{1/2} w'; d]; outputs [z; R^{1/2} z; e].
+        let tin = Mat::from_fn(nu, nu + q, |i, j| {
+            if j < q {
+                f64::from(u8::from(i == j))
+            } else if j < 2 * q {
+                if i == j - q {
+                    root[self.channels[i]]
+                } else {
+                    0.0
+                }
+            } else {
+                f64::from(u8::from(i == j - q))
+            }
+        });
+        let tout = Mat::from_fn(ny + q, ny, |i, j| {
+            if i < q {
+                f64::from(u8::from(i == j))
+            } else if i < 2 * q {
+                if j == i - q {
+                    root[self.channels[j]]
+                } else {
+                    0.0
+                }
+            } else {
+                f64::from(u8::from(i - q == j))
+            }
+        });
+        let rename = |names: &[String], tag: &str| -> Vec<String> {
+            let mut out: Vec<String> = names[..q].to_vec();
+            out.extend(names[..q].iter().map(|n| format!("{n}{tag}")));
+            out.extend(names[q..].iter().cloned());
+            out
+        };
+        let aug = StateSpace::new(
+            m.a().to_owned(),
+            m.b() * &tin,
+            &tout * m.c(),
+            &tout * m.d() * &tin,
+        )?
+        .with_inputs(rename(m.inputs(), "'"))?
+        .with_outputs(rename(m.outputs(), "'"))?
+        .with_states(m.states().iter().cloned())?;
+        let dc = self.delta_block(&centre)?;
+        let m2 = lft_upper(&aug, &dc)?;
+        let parameters = self
+            .parameters
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let (lower, nominal, upper) = (
+                    p.to_physical(lo[i]),
+                    p.to_physical(centre[i]),
+                    p.to_physical(hi[i]),
+                );
+                UncertainParameter {
+                    lower,
+                    nominal,
+                    upper,
+                    ..p.clone()
+                }
+            })
+            .collect();
+        Self::new(m2, parameters, self.channels.clone())
+    }
 }
 
 #[cfg(test)]
@@ -288,5 +384,50 @@ mod tests {
             assert!((v - expect).norm() < 1e-12 * expect.norm(), "k = {k}");
         }
         assert!(sys.at_delta(&[0.0, 1.0]).is_err());
+    }
+
+    #[test]
+    fn a_restricted_system_is_the_original_on_the_sub_box() {
+        // A 3-state M with parameters of 2 and 1 Δ channels, 1 external input and output.
+        let (n, q) = (3, 3);
+        let v =
+            |i: usize, j: usize, seed: usize| ((i * 7 + j * 13 + seed) % 11) as f64 / 11.0 - 0.45;
+        let a = Mat::from_fn(n, n, |i, j| v(i, j, 1) - if i == j { 2.0 } else { 0.0 });
+        let m = StateSpace::new(
+            a,
+            Mat::from_fn(n, q + 1, |i, j| v(i, j, 2)),
+            Mat::from_fn(q + 1, n, |i, j| v(i, j, 3)),
+            Mat::from_fn(q + 1, q + 1, |i, j| 0.3 * v(i, j, 4)),
+        )
+        .unwrap();
+        let params = vec![
+            param("ballast", 250.0, 0.0, 1000.0, false),
+            param("el", 0.2, 5f64.to_radians(), 20f64.to_radians(), true),
+        ];
+        let sys = UncertainSystem::new(m, params, vec![0, 0, 1]).unwrap();
+        let (lo, hi) = ([-0.5, 0.25], [0.1, 1.0]);
+        let sub = sys.restricted(&lo, &hi).unwrap();
+        assert_eq!(sub.interconnection().nstates(), n);
+        let s = faer::c64::new(0.0, 0.9);
+        for d in [[-1.0, -1.0], [0.0, 0.0], [0.3, -0.7], [1.0, 1.0]] {
+            let full: Vec<f64> = (0..2)
+                .map(|i| 0.5 * (lo[i] + hi[i]) + 0.5 * (hi[i] - lo[i]) * d[i])
+                .collect();
+            let g1 = sub.at_delta(&d).unwrap().eval(s).unwrap()[(0, 0)];
+            let g0 = sys.at_delta(&full).unwrap().eval(s).unwrap()[(0, 0)];
+            assert!(
+                (g1 - g0).norm() <= 1e-12 * g0.norm().max(1.0),
+                "{d:?}: {g1} vs {g0}"
+            );
+            for i in 0..2 {
+                let (p1, p0) = (
+                    sub.parameters()[i].to_physical(d[i]),
+                    sys.parameters()[i].to_physical(full[i]),
+                );
+                assert!((p1 - p0).abs() <= 1e-12 * p0.abs().max(1.0), "{i} at {d:?}");
+            }
+        }
+        assert!(sys.restricted(&[0.2, 0.0], &[0.1, 1.0]).is_err());
+        assert!(sys.restricted(&[-1.5, 0.0], &[0.1, 1.0]).is_err());
     }
 }

@@ -417,3 +417,70 @@ fn monte_carlo_is_independent_of_the_thread_count() {
     assert!(one.iter().enumerate().all(|(i, s)| s.0 == i));
     assert!(one.iter().all(|s| s.1.iter().all(|d| d.abs() <= 1.0)));
 }
+
+/// Box splitting (branch and bound) tightens a conservative certified bound: on the first
+/// random system whose whole-box D,G bound exceeds the attained gain by over 3 %, a
+/// partition into at most 8 sub-boxes brings the gap under 1 %, the sub-boxes tile the box
+/// and every sub-box bound is at least the gain attained inside it.
+#[test]
+fn splitting_the_box_tightens_a_conservative_bound() {
+    use skychain_runtime::robust::SplitOptions;
+    let mut rng = Lcg(2024);
+    let (sys, wc) = (0..400)
+        .find_map(|_| {
+            let sys = random_system(&mut rng);
+            let nominal = sys.nominal().unwrap();
+            if skychain_runtime::analysis::spectral_abscissa(&nominal).unwrap() >= -1e-3 {
+                return None;
+            }
+            let wc = worst_case_gain(&sys, &WcGainOptions::default()).unwrap();
+            (wc.lower.is_finite() && wc.upper > 1.03 * wc.lower).then_some((sys, wc))
+        })
+        .expect("a random system with a conservative bound");
+    let opts = WcGainOptions {
+        split: SplitOptions {
+            max_boxes: 8,
+            tolerance: 0.005,
+        },
+        ..Default::default()
+    };
+    let ws = worst_case_gain(&sys, &opts).unwrap();
+    let split = ws.split.as_ref().expect("the box was split");
+    assert_eq!(ws.lower, wc.lower);
+    assert!(
+        ws.upper >= ws.lower && ws.upper < 1.01 * ws.lower && ws.upper < wc.upper,
+        "{} → [{}, {}]",
+        wc.upper,
+        ws.lower,
+        ws.upper
+    );
+    assert!(split.boxes.len() >= 2 && split.boxes.len() <= 8);
+    // A tiling: volumes add up to the box's, and sampled points fall in exactly one box
+    // (boundaries aside).
+    let k = sys.parameters().len();
+    let volume: f64 = split
+        .boxes
+        .iter()
+        .map(|b| (0..k).map(|i| b.hi[i] - b.lo[i]).product::<f64>())
+        .sum();
+    assert!(
+        (volume - 2f64.powi(k as i32)).abs() < 1e-12,
+        "volume {volume}"
+    );
+    for j in 0..50 {
+        let d = skychain_runtime::robust::sample_delta(k, 7, j);
+        let inside: Vec<_> = split
+            .boxes
+            .iter()
+            .filter(|b| (0..k).all(|i| b.lo[i] <= d[i] && d[i] <= b.hi[i]))
+            .collect();
+        assert_eq!(inside.len(), 1, "{d:?}");
+        let g = skychain_runtime::norms::hinf_norm(&sys.at_delta(&d).unwrap()).unwrap();
+        assert!(
+            g.value <= inside[0].level(),
+            "{d:?}: {} > {}",
+            g.value,
+            inside[0].level()
+        );
+    }
+}

@@ -38,16 +38,9 @@ pub fn remove_hidden_zero_modes(
     sys: &StateSpace,
     tol: f64,
 ) -> Result<(StateSpace, usize), LtiError> {
-    // Structurally hidden states go first (exact) when they hide no pole off zero in the
-    // closed right half-plane; the rank decisions below then work on the rest,
-    // equilibrated, so that `tol` is relative to balanced entries.
-    let keep = structurally_minimal_states(sys);
-    let reduced = if hides_only_stable_or_zero_poles(sys, &keep, tol)? {
-        keep_states(sys, &keep)?
-    } else {
-        sys.clone()
-    };
-    let structural = sys.nstates() - reduced.nstates();
+    // Structurally hidden states go first (exact); the rank decisions below then work on
+    // the rest, equilibrated, so that `tol` is relative to balanced entries.
+    let (reduced, structural) = remove_structurally_hidden(sys, tol)?;
     let eq = crate::scaling::equilibrate(&reduced)?.system;
     let (out, r) = remove_numerically(&eq, tol)?;
     if r == 0 && structural == 0 {
@@ -57,6 +50,22 @@ pub fn remove_hidden_zero_modes(
         return Ok((reduced, structural));
     }
     Ok((out, structural + r))
+}
+
+/// Drops the structurally hidden states of `sys` (those [`super::sminreal`] drops: not
+/// reached from the inputs or not reaching the outputs through exact nonzero entries)
+/// when they hide only poles in the open left half-plane or at zero (`|λ| ≤ √tol · ‖A‖`);
+/// otherwise returns `sys`. Exact: every transfer function is unchanged. Returns the
+/// system and the number of states dropped.
+pub fn remove_structurally_hidden(
+    sys: &StateSpace,
+    tol: f64,
+) -> Result<(StateSpace, usize), LtiError> {
+    let keep = structurally_minimal_states(sys);
+    if keep.len() == sys.nstates() || !hides_only_stable_or_zero_poles(sys, &keep, tol)? {
+        return Ok((sys.clone(), 0));
+    }
+    Ok((keep_states(sys, &keep)?, sys.nstates() - keep.len()))
 }
 
 /// Whether the states outside `keep` (those [`super::sminreal`] drops) carry only poles in
@@ -225,5 +234,34 @@ mod tests {
         assert_eq!(removed, 2);
         assert_eq!(red.nstates(), 1);
         assert!((red.a()[(0, 0)] + 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_stable_structurally_hidden_oscillation_goes_an_unstable_one_stays() {
+        // State 0 is seen; states 1, 2 form an oscillation ±j·0.0173 (damping `-sigma`) that
+        // no input reaches.
+        let sys = |sigma: f64| {
+            StateSpace::from_rows(
+                &[
+                    vec![-1.0, 0.5, 0.0],
+                    vec![0.0, -sigma, 0.0173],
+                    vec![0.0, -0.0173, -sigma],
+                ],
+                &[vec![1.0], vec![0.0], vec![0.0]],
+                &[vec![1.0, 1.0, 0.0]],
+                &[vec![0.0]],
+            )
+            .expect("valid system")
+        };
+        let (red, removed) = remove_structurally_hidden(&sys(0.03), 1e-15).unwrap();
+        assert_eq!((removed, red.nstates()), (2, 1));
+        let s = faer::c64::new(0.0, 0.7);
+        let (g0, g1) = (
+            sys(0.03).eval(s).unwrap()[(0, 0)],
+            red.eval(s).unwrap()[(0, 0)],
+        );
+        assert!((g0 - g1).norm() < 1e-15, "{g0} {g1}");
+        let (_, removed) = remove_structurally_hidden(&sys(-0.03), 1e-15).unwrap();
+        assert_eq!(removed, 0, "an unstable hidden mode is kept");
     }
 }

@@ -22,7 +22,7 @@ pub mod poles;
 pub mod zeros;
 
 pub use balance::{balreal, balred, hankel_singular_values};
-pub use hidden::remove_hidden_zero_modes;
+pub use hidden::{remove_hidden_zero_modes, remove_structurally_hidden};
 pub use minreal::{minreal, minreal_default_tol, sminreal};
 pub use poles::{ModalInfo, is_stable, modal_info, poles, spectral_abscissa};
 pub use zeros::{zeros, zeros_default_tol};

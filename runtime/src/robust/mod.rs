@@ -8,6 +8,7 @@
 //! - [`wcgain`]: the worst-case H∞ gain, lower bound by multistart projected ascent with the
 //!   analytic δ-gradient ([`gradient`]), upper bound by mixed-μ D,G scalings certified over
 //!   frequency intervals;
+//! - [`split`]: branch and bound over the parameter box, for tighter certified bounds;
 //! - [`robstab`]: the robust stability margin `k_max`, lower bound by certified mixed-μ, upper
 //!   bound by a destabilising parameter point verified by the closed-loop poles;
 //! - the building blocks: [`scalings`] (D,G scalings and the per-frequency bound
@@ -35,6 +36,7 @@ pub mod gradient;
 pub mod montecarlo;
 pub mod robstab;
 pub mod scalings;
+pub mod split;
 pub mod wcgain;
 
 mod small;
@@ -46,4 +48,5 @@ pub use montecarlo::{sample_delta, sample_map};
 pub use robstab::{RobstabOptions, RobustStability, robust_stability};
 pub use scalings::{FULL_SCALING_LIMIT, ScalingStructure};
 pub use small::CMat;
+pub use split::{SplitBound, SplitOptions, SubBox};
 pub use wcgain::{WcGainOptions, WorstCaseGain, worst_case_gain};

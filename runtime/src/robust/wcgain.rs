@@ -19,6 +19,7 @@ use super::gradient::DeltaGain;
 use super::montecarlo::sample_delta;
 use super::scalings::{FrequencyBound, RealBlocks, ScalingPlan, ScalingStructure, wc_gain_upper};
 use super::small::CMat;
+use super::split::{SplitBound, SplitOptions, split_bound};
 use crate::StateSpace;
 use crate::freqresp::FrequencyEvaluator;
 use crate::scaling::equilibrate;
@@ -49,6 +50,8 @@ pub struct WcGainOptions {
     pub max_intervals: usize,
     /// The D,G scalings of the upper bound (default [`ScalingStructure::Auto`]).
     pub scalings: ScalingStructure,
+    /// Branch and bound over the box for a tighter upper bound (default: none).
+    pub split: SplitOptions,
 }
 
 impl Default for WcGainOptions {
@@ -64,6 +67,7 @@ impl Default for WcGainOptions {
             margin: 1e-3,
             max_intervals: 4000,
             scalings: ScalingStructure::Auto,
+            split: SplitOptions::default(),
         }
     }
 }
@@ -84,8 +88,12 @@ pub struct WorstCaseGain {
     pub worst_physical: Vec<f64>,
     /// Frequency where the per-frequency upper bound peaks (rad/s).
     pub upper_omega: f64,
-    /// The certificate of the upper bound (level `upper`), when one was computed.
+    /// The certificate of the upper bound over the whole box, when one was computed (its
+    /// level is `upper` unless the box was split).
     pub certificate: Option<Certificate>,
+    /// The partition of the box when it was split (see [`super::split`]): `upper` is its
+    /// level.
+    pub split: Option<SplitBound>,
 }
 
 /// The skewed-μ problem of the full `M` (Δ channels first).
@@ -95,6 +103,21 @@ struct WcProblem {
     ev: FrequencyEvaluator,
     p: usize,
     m: usize,
+}
+
+impl WcProblem {
+    fn new(sys: &UncertainSystem, scalings: ScalingStructure) -> Result<Self, RobustError> {
+        let m = sys.interconnection();
+        let q = sys.nchannels();
+        let eq = equilibrate(m)?.system;
+        Ok(Self {
+            plan: ScalingPlan::new(RealBlocks::from_channels(sys.channels()), scalings),
+            ev: FrequencyEvaluator::new(&eq)?,
+            p: m.noutputs() - q,
+            m: m.ninputs() - q,
+            sys: eq,
+        })
+    }
 }
 
 impl BoundProblem for WcProblem {
@@ -196,6 +219,14 @@ pub fn worst_case_gain(
             opts.margin
         )));
     }
+    if opts.split.max_boxes == 0
+        || !(opts.split.tolerance >= 0.0 && opts.split.tolerance.is_finite())
+    {
+        return Err(RobustError::InvalidOption(format!(
+            "box splitting: at least 1 box and a non-negative tolerance, got {} and {}",
+            opts.split.max_boxes, opts.split.tolerance
+        )));
+    }
     let k = sys.parameters().len();
     let dg = DeltaGain::new(sys)?;
     let mut starts: Vec<Vec<f64>> = vec![vec![0.0; k]];
@@ -244,6 +275,7 @@ pub fn worst_case_gain(
             worst_delta: starts[top].clone(),
             upper_omega: values[top].1,
             certificate: None,
+            split: None,
         });
     }
     let picked: Vec<usize> = order
@@ -271,23 +303,51 @@ pub fn worst_case_gain(
         worst_delta,
         upper_omega: omega,
         certificate: None,
+        split: None,
     };
     if !lower.is_finite() || !opts.upper_bound {
         return Ok(out);
     }
-    let m = sys.interconnection();
-    let q = sys.nchannels();
-    let eq = equilibrate(m)?.system;
-    let problem = WcProblem {
-        plan: ScalingPlan::new(RealBlocks::from_channels(sys.channels()), opts.scalings),
-        ev: FrequencyEvaluator::new(&eq)?,
-        p: m.noutputs() - q,
-        m: m.ninputs() - q,
-        sys: eq,
-    };
+    let problem = WcProblem::new(sys, opts.scalings)?;
     let cert = certify(&problem, opts.margin, opts.max_intervals, lower)?;
     out.upper = cert.level;
     out.upper_omega = cert.peak_omega;
+    if opts.split.max_boxes > 1 && cert.level > lower * (1.0 + opts.split.tolerance) {
+        let split = split_bound(
+            sys,
+            lower,
+            cert.clone(),
+            &opts.split,
+            |sub| {
+                certify(
+                    &WcProblem::new(sub, opts.scalings)?,
+                    opts.margin,
+                    opts.max_intervals,
+                    lower,
+                )
+            },
+            |sub, omega| {
+                let problem = WcProblem::new(sub, opts.scalings)?;
+                let b = problem.bound(&problem.response(omega)?, None, 0.0)?;
+                Ok(b.map_or(f64::INFINITY, |b| b.value))
+            },
+        )?;
+        out.upper = split.level;
+        if let Some(b) = split
+            .boxes
+            .iter()
+            .max_by(|a, b| a.level().total_cmp(&b.level()))
+        {
+            out.upper_omega = b.certificate.peak_omega;
+        }
+        if let Some(point) = &split.unstable_point {
+            // A destabilising point of the box: the worst-case gain is infinite.
+            out.lower = f64::INFINITY;
+            out.worst_physical = physical(point);
+            out.worst_delta = point.clone();
+        }
+        out.split = Some(split);
+    }
     out.certificate = Some(cert);
     Ok(out)
 }
