@@ -333,10 +333,12 @@ fn finite(v: &[f64]) -> Vec<Option<f64>> {
 }
 
 /// One stage of the procedure as the command runs it: its name, the tunables it sets
-/// (`start`/`fix NAME = VALUE`, SI units) and those it holds.
+/// (`start`/`fix NAME = VALUE`: scalars in SI units, transfer functions from a declared
+/// `tf`, numerator and denominator in descending powers) and those it holds.
 struct StageSpec {
     name: String,
     set: Vec<(usize, f64)>,
+    set_tf: Vec<(usize, Vec<f64>, Vec<f64>)>,
     fixed: Vec<usize>,
 }
 
@@ -358,6 +360,7 @@ fn stage_specs(
         return Ok(vec![StageSpec {
             name: "robust".into(),
             set: Vec::new(),
+            set_tf: Vec::new(),
             fixed: Vec::new(),
         }]);
     }
@@ -384,6 +387,7 @@ fn stage_specs(
             let mut spec = StageSpec {
                 name: st.name.clone(),
                 set: Vec::new(),
+                set_tf: Vec::new(),
                 fixed: Vec::new(),
             };
             for item in &st.items {
@@ -399,6 +403,9 @@ fn stage_specs(
                     })?;
                 if let Some(v) = item.value {
                     spec.set.push((i, v));
+                }
+                if let Some((num, den)) = &item.transfer {
+                    spec.set_tf.push((i, num.clone(), den.clone()));
                 }
                 if item.fixed {
                     spec.fixed.push(i);
@@ -427,6 +434,11 @@ pub fn run(args: &TuneArgs) -> Result<ExitCode, String> {
             if let TunableKind::Scalar { value, .. } = &mut plant.tunables[i].kind {
                 *value = v;
             }
+        }
+        for (i, num, den) in &spec.set_tf {
+            plant.tunables[*i]
+                .set_transfer_function(num, den)
+                .map_err(|e| format!("stage {}: {e}", spec.name))?;
         }
         let held = plant.with_fixed(&spec.fixed).map_err(|e| e.to_string())?;
         let label = if specs.len() > 1 {

@@ -234,3 +234,28 @@ fn stages_run_in_order_each_from_the_previous_result() {
         "{err}"
     );
 }
+
+/// A stage starts a `tunable tf` from a declared lower-order `tf` (the paper's K0 → K1):
+/// `fix K = K_start` holds the 2nd-order K at the 1st-order `(2 s + 1)/(s + 4)` padded by
+/// the cancelling pair `(s + 40)/(s + 40)` (ten times its pole), exactly.
+#[test]
+fn a_stage_starts_a_tunable_tf_from_a_declared_lower_order_tf() {
+    let v = json(&skychain(
+        &[
+            "tune",
+            "tests/models/run/tune_start.chain",
+            "--stage",
+            "K0",
+            "--json",
+            "--max-rounds",
+            "2",
+        ],
+        None,
+    ));
+    let stage = &v["stages"][0];
+    assert_eq!(stage["name"], "K0");
+    let k = param(stage, "K");
+    assert_eq!(floats(&k["num"]), [2.0, 81.0, 40.0], "{k}");
+    assert_eq!(floats(&k["den"]), [1.0, 44.0, 160.0], "{k}");
+    assert_eq!(stage["stable"], true);
+}

@@ -317,13 +317,17 @@ pub struct Stage {
 }
 
 /// What a stage does to one tunable element (a tunable scalar or a `tunable tf`, by name):
-/// sets it to `value` (SI units; scalars only) before the stage, and holds it during the
-/// stage when `fixed`.
+/// sets it before the stage — a scalar to `value` (SI units), a transfer function to
+/// `transfer` — and holds it during the stage when `fixed`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StageItem {
     pub tunable: String,
     pub fixed: bool,
     pub value: Option<f64>,
+    /// For a `tunable tf`: the numerator and denominator (descending powers of `s`) of the
+    /// declared `tf` it starts from, of an order at most the tunable's (the synthesis pads
+    /// a lower order with a cancelling pole–zero pair).
+    pub transfer: Option<(Vec<f64>, Vec<f64>)>,
     pub span: Span,
 }
 

@@ -76,6 +76,56 @@ impl Tunable {
         };
         append_all(&vec![single; self.repeats])
     }
+
+    /// Sets a tunable transfer function to `num/den` (descending powers of `s`, proper, of
+    /// an order at most the tunable's). A lower order is padded to the tunable's by a
+    /// cancelling factor `(s + a)^k` on both sides, `a` ten times the largest pole modulus of
+    /// `den` (at least 1 rad/s): the transfer function is the one given, and the optimiser
+    /// can move the extra pole and zero apart (the start of a 3rd-order tune from a
+    /// 2nd-order controller).
+    pub fn set_transfer_function(&mut self, num: &[f64], den: &[f64]) -> Result<(), LtiError> {
+        let TunableKind::Tf {
+            order,
+            num: n0,
+            den: d0,
+            ..
+        } = &mut self.kind
+        else {
+            return Err(LtiError::InvalidArgument(format!(
+                "`{}` is a tunable scalar, not a transfer function",
+                self.name
+            )));
+        };
+        let trim = |c: &[f64]| -> Vec<f64> {
+            let k = c.iter().position(|&x| x != 0.0).unwrap_or(c.len());
+            c[k..].to_vec()
+        };
+        let (num, den) = (trim(num), trim(den));
+        if den.is_empty() || den.len() - 1 > *order || num.len() > den.len() {
+            return Err(LtiError::InvalidArgument(format!(
+                "`{}` of order {order}: a start value must be proper and of order at most {order}",
+                self.name
+            )));
+        }
+        let poles = crate::analysis::poles(
+            &TransferFunction::from_coeffs(&[1.0], &den)?.to_state_space()?,
+        )?;
+        let a = 10.0 * poles.iter().map(|z| z.norm()).fold(1.0_f64, f64::max);
+        let times = |p: &[f64]| -> Vec<f64> {
+            let mut r = vec![0.0; p.len() + 1];
+            for (i, &x) in p.iter().enumerate() {
+                r[i] += x;
+                r[i + 1] += a * x;
+            }
+            r
+        };
+        let (mut n, mut d) = (num, den);
+        while d.len() < *order + 1 {
+            (n, d) = (times(&n), times(&d));
+        }
+        (*n0, *d0) = (n, d);
+        Ok(())
+    }
 }
 
 /// A requirement on a weighted closed-loop transfer (see the module documentation).
@@ -211,5 +261,75 @@ impl GeneralizedPlant {
     /// The exogenous group of this name.
     pub fn exogenous_group(&self, name: &str) -> Option<&SignalGroup> {
         self.exogenous.iter().find(|g| g.name == name)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tf(order: usize) -> Tunable {
+        Tunable {
+            name: "K".into(),
+            kind: TunableKind::Tf {
+                order,
+                num: vec![0.0; order + 1],
+                den: {
+                    let mut d = vec![0.0; order + 1];
+                    d[0] = 1.0;
+                    d
+                },
+                stable: true,
+            },
+            repeats: 1,
+        }
+    }
+
+    #[test]
+    fn a_lower_order_start_is_padded_with_a_cancelling_pair() {
+        let mut k = tf(3);
+        // (2 s + 1)/(s² + 3 s + 2): poles −1, −2, so the pad is (s + 20).
+        k.set_transfer_function(&[2.0, 1.0], &[1.0, 3.0, 2.0])
+            .unwrap();
+        let TunableKind::Tf { num, den, .. } = &k.kind else {
+            unreachable!()
+        };
+        assert_eq!(den, &vec![1.0, 23.0, 62.0, 40.0]);
+        assert_eq!(num, &vec![2.0, 41.0, 20.0]);
+        let g = k.block().unwrap();
+        assert_eq!(g.nstates(), 3);
+        for w in [0.1, 1.0, 30.0] {
+            let s = faer::c64::new(0.0, w);
+            let expect = (s * 2.0 + 1.0) / (s * s + s * 3.0 + 2.0);
+            let v = g.eval(s).unwrap()[(0, 0)];
+            assert!((v - expect).norm() < 1e-12 * expect.norm(), "ω = {w}");
+        }
+        // Same order: set as given.
+        let mut k2 = tf(2);
+        k2.set_transfer_function(&[2.0, 1.0], &[1.0, 3.0, 2.0])
+            .unwrap();
+        assert!(matches!(&k2.kind, TunableKind::Tf { den, .. } if den == &vec![1.0, 3.0, 2.0]));
+        // Too high an order, improper, a scalar.
+        assert!(
+            tf(1)
+                .set_transfer_function(&[1.0], &[1.0, 3.0, 2.0])
+                .is_err()
+        );
+        assert!(
+            tf(3)
+                .set_transfer_function(&[1.0, 0.0, 0.0], &[1.0, 1.0])
+                .is_err()
+        );
+        let mut scalar = Tunable {
+            name: "t".into(),
+            kind: TunableKind::Scalar {
+                initial: 1.0,
+                value: 1.0,
+                lower: 0.5,
+                upper: 2.0,
+            },
+            repeats: 1,
+        };
+        assert!(scalar.set_transfer_function(&[1.0], &[1.0, 1.0]).is_err());
     }
 }

@@ -1,10 +1,11 @@
 //! The tuning procedure: `stage` statements name tunable elements to set (`= VALUE`, in the
 //! tunable's units and range) and to hold (`fix`) during one step of the tuning.
 
-use crate::ast::StmtKind;
+use crate::ast::{Expr, ExprKind, Ident, StmtKind};
 use crate::diagnostic::Diagnostic;
 use crate::ir::{Stage, StageItem};
 
+use super::transfer::numeric_ratio;
 use super::{Checker, Kind};
 
 impl Checker<'_> {
@@ -58,18 +59,16 @@ impl Checker<'_> {
                 }
                 (None, _) => None,
                 (Some(e), Kind::TunableTf) => {
-                    self.err(
-                        Diagnostic::error(
-                            "E0706",
-                            format!(
-                                "a stage cannot set the tunable transfer function `{}`",
-                                item.name.name
-                            ),
-                            e.span,
-                        )
-                        .label("a value for a transfer function")
-                        .hint("`fix NAME` holds it at its current value; its initial value is the one of its `tunable tf` statement"),
-                    );
+                    let Some(tf) = self.stage_transfer(&item.name, s, e) else {
+                        continue;
+                    };
+                    out.push(StageItem {
+                        tunable: item.name.name.clone(),
+                        fixed: item.fix,
+                        value: None,
+                        transfer: Some(tf),
+                        span: item.span,
+                    });
                     continue;
                 }
                 (Some(e), _) => {
@@ -116,6 +115,7 @@ impl Checker<'_> {
                 tunable: item.name.name.clone(),
                 fixed: item.fix,
                 value,
+                transfer: None,
                 span: item.span,
             });
         }
@@ -124,5 +124,85 @@ impl Checker<'_> {
             items: out,
             span: name.span,
         });
+    }
+
+    /// The start value of a `tunable tf` in a stage: the name of a declared `tf` that is a
+    /// ratio of numeric polynomials, proper, of an order at most the tunable's. Returns its
+    /// numerator and denominator in descending powers of `s`.
+    fn stage_transfer(
+        &mut self,
+        tunable: &Ident,
+        tunable_stmt: usize,
+        e: &Expr,
+    ) -> Option<(Vec<f64>, Vec<f64>)> {
+        let stmts = self.stmts;
+        let StmtKind::TunableTf { order, .. } = &stmts[tunable_stmt].kind else {
+            return None;
+        };
+        let order = order.value as usize;
+        let bad = |this: &mut Self, label: &str| {
+            this.err(
+                Diagnostic::error(
+                    "E0706",
+                    format!(
+                        "the value of the tunable transfer function `{}` must be the name of a declared `tf`",
+                        tunable.name
+                    ),
+                    e.span,
+                )
+                .label(label.to_string())
+                .hint("declare the initial controller, e.g. `tf K0 = (2 s + 1) / (s^2 + 3 s + 2)`, and write `start NAME = K0`; `fix NAME` holds it at its current value"),
+            );
+        };
+        let ExprKind::Path(p) = &e.kind else {
+            bad(self, "not the name of a `tf`");
+            return None;
+        };
+        if p.segments.len() != 1 {
+            bad(self, "not the name of a `tf`");
+            return None;
+        }
+        let (kind, stmt) = self.lookup(&p.segments[0])?;
+        let ratio = match (&kind, &stmts[stmt].kind) {
+            (Kind::Tf, StmtKind::Tf { value, .. }) => numeric_ratio(value),
+            _ => {
+                bad(self, &format!("a {}", kind.describe()));
+                return None;
+            }
+        };
+        let Some((num, den)) = ratio else {
+            bad(
+                self,
+                "not a ratio of polynomials in `s` with numeric coefficients",
+            );
+            return None;
+        };
+        let degree = |p: &[f64]| p.iter().rposition(|c| *c != 0.0);
+        let (Some(dd), dn) = (degree(&den), degree(&num).unwrap_or(0)) else {
+            bad(self, "a zero denominator");
+            return None;
+        };
+        if dd > order || dn > dd {
+            let what = if dn > dd {
+                format!("improper: numerator degree {dn} > denominator degree {dd}")
+            } else {
+                format!("order {dd}")
+            };
+            self.err(
+                Diagnostic::error(
+                    "E0709",
+                    format!(
+                        "`{}` cannot start `{}` of order {order}",
+                        p.segments[0].name, tunable.name
+                    ),
+                    e.span,
+                )
+                .label(what)
+                .hint("a start value is proper and of an order at most the tunable's (a lower order is padded)"),
+            );
+            return None;
+        }
+        let descending = |p: &[f64], d: usize| p[..=d].iter().rev().copied().collect::<Vec<_>>();
+        Some((descending(&num, dn), descending(&den, dd)))
     }
 }

@@ -118,15 +118,7 @@ impl Checker<'_> {
     /// A tunable transfer function is a ratio of polynomials in `s` with numeric coefficients,
     /// of the declared order, proper.
     fn tunable_shape(&mut self, order: &ast::Integer, value: &A) -> bool {
-        let mut e = value;
-        while let ExprKind::Paren(inner) = &e.kind {
-            e = inner;
-        }
-        let (num, den) = match &e.kind {
-            ExprKind::Binary(BinOp::Div, n, d) => (poly(n), poly(d)),
-            _ => (poly(e), Some(vec![1.0])),
-        };
-        let (Some(num), Some(den)) = (num, den) else {
+        let Some((num, den)) = numeric_ratio(value) else {
             self.err(
                 Diagnostic::error("E0601", "a tunable transfer function is a ratio of polynomials in `s` with numeric coefficients", value.span)
                     .label("not (polynomial)/(polynomial)")
@@ -445,6 +437,19 @@ impl Checker<'_> {
 }
 
 /// Coefficients (ascending powers of `s`) of a polynomial written with numbers and `s` only.
+/// `(num, den)` of a ratio of polynomials in `s` with numeric coefficients (ascending
+/// powers), or `None` for any other expression.
+pub(super) fn numeric_ratio(value: &A) -> Option<(Vec<f64>, Vec<f64>)> {
+    let mut e = value;
+    while let ExprKind::Paren(inner) = &e.kind {
+        e = inner;
+    }
+    match &e.kind {
+        ExprKind::Binary(BinOp::Div, n, d) => Some((poly(n)?, poly(d)?)),
+        _ => Some((poly(e)?, vec![1.0])),
+    }
+}
+
 fn poly(e: &A) -> Option<Vec<f64>> {
     fn add(a: Vec<f64>, b: Vec<f64>, sign: f64) -> Vec<f64> {
         let n = a.len().max(b.len());
