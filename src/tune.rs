@@ -13,9 +13,10 @@
 //! source text with the initial values of the `tunable` statements replaced (spans of the
 //! parsed file), so that `analyze` on it gives the tuned γ.
 //!
-//! The model's `stage` statements make a tuning procedure (the paper's K1 with τ held, then
-//! K2 with everything free): each stage sets the tunables it names (`start`/`fix NAME =
-//! VALUE`), holds the `fix`ed ones (closed into the plant,
+//! The model's `stage` statements make a tuning procedure (the paper's K1 from a 2nd-order
+//! K0 with τ held, then K2 with everything free): each stage sets the tunables it names
+//! (`start`/`fix NAME = VALUE`; a `tunable tf` from a declared `tf`, padded to its order by
+//! [`skychain_runtime::plant::Tunable::set_transfer_function`]), holds the `fix`ed ones (closed into the plant,
 //! [`skychain_runtime::plant::GeneralizedPlant::with_fixed`]) and tunes the others from the
 //! previous stage's result; `--stage NAME` runs one stage from the file's values. A model
 //! without stages is tuned in one stage, `robust`, over all its tunables.
@@ -705,6 +706,44 @@ fn print_human(report: &Report, k: usize, oracle_evals: &[usize]) {
         }
     }
     if report.stages.len() > 1 {
+        // The procedure at a glance: worst-case γ and tuned scalars per stage.
+        let scalars: Vec<&str> = report.stages[0]
+            .parameters
+            .iter()
+            .filter(|p| p.value.is_some())
+            .map(|p| p.name.as_str())
+            .collect();
+        let mut head = format!("  {:<8}", "stage");
+        for name in report
+            .requirements
+            .iter()
+            .map(String::as_str)
+            .chain(scalars.iter().copied())
+        {
+            head.push_str(&format!(" {name:>10}"));
+        }
+        println!("{head} {:>9}", "feasible");
+        for st in &report.stages {
+            let mut row = format!("  {:<8}", st.name);
+            for g in &st.gamma {
+                row.push_str(&format!(
+                    " {:>10}",
+                    g.map_or("inf".to_string(), |v| sig(v, 4))
+                ));
+            }
+            for name in &scalars {
+                let v = st
+                    .parameters
+                    .iter()
+                    .find(|p| &p.name == name)
+                    .and_then(|p| p.value);
+                row.push_str(&format!(
+                    " {:>10}",
+                    v.map_or("-".to_string(), |v| sig(v, 4))
+                ));
+            }
+            println!("{row} {:>9}", if st.feasible { "yes" } else { "no" });
+        }
         println!(
             "{} stages, {:.1} s in all",
             report.stages.len(),

@@ -202,9 +202,12 @@ impl Module {
                 .iter()
                 .map(|i| {
                     let kw = if i.fixed { "fix" } else { "start" };
-                    match i.value {
-                        Some(v) => format!("{kw} {} = {v:?}", i.tunable),
-                        None => format!("{kw} {}", i.tunable),
+                    match (i.value, &i.transfer) {
+                        (Some(v), _) => format!("{kw} {} = {v:?}", i.tunable),
+                        (None, Some((num, den))) => {
+                            format!("{kw} {} = tf({num:?}, {den:?})", i.tunable)
+                        }
+                        (None, None) => format!("{kw} {}", i.tunable),
                     }
                 })
                 .collect();
