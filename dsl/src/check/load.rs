@@ -91,7 +91,13 @@ fn normalize(p: &Path) -> PathBuf {
         match c {
             Component::CurDir => {}
             Component::ParentDir => {
-                if !out.pop() {
+                // `..` cancels a normal component; above the start of a relative path it
+                // stays (`../../x` is two levels up, not one).
+                let climbs = matches!(
+                    out.components().next_back(),
+                    None | Some(Component::ParentDir)
+                );
+                if climbs || !out.pop() {
                     out.push("..");
                 }
             }
@@ -99,4 +105,30 @@ fn normalize(p: &Path) -> PathBuf {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::normalize;
+    use std::path::Path;
+
+    #[test]
+    fn parent_components_above_a_relative_start_are_kept() {
+        assert_eq!(
+            normalize(Path::new("../../work/a.chain")),
+            Path::new("../../work/a.chain")
+        );
+        assert_eq!(
+            normalize(Path::new("x/../../y/./a.chain")),
+            Path::new("../y/a.chain")
+        );
+        assert_eq!(
+            normalize(Path::new("m/common/../a.chain")),
+            Path::new("m/a.chain")
+        );
+        assert_eq!(
+            normalize(Path::new("/tmp/fb/../../w/a.chain")),
+            Path::new("/w/a.chain")
+        );
+    }
 }
