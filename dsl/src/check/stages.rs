@@ -1,5 +1,6 @@
-//! The tuning procedure: `stage` statements name tunable elements to set (`= VALUE`, in the
-//! tunable's units and range) and to hold (`fix`) during one step of the tuning.
+//! The tuning procedure: `stage` statements name tunable elements to set (`= VALUE`: for a
+//! scalar a constant in its units and range, for a `tunable tf` a declared `tf` of at most
+//! its order) and to hold (`fix`) during one step of the tuning.
 
 use crate::ast::{Expr, ExprKind, Ident, StmtKind};
 use crate::diagnostic::Diagnostic;
@@ -44,6 +45,7 @@ impl Checker<'_> {
                 );
                 continue;
             }
+            let mut transfer = None;
             let value = match (&item.value, kind) {
                 (None, _) if !item.fix => {
                     self.err(
@@ -62,14 +64,8 @@ impl Checker<'_> {
                     let Some(tf) = self.stage_transfer(&item.name, s, e) else {
                         continue;
                     };
-                    out.push(StageItem {
-                        tunable: item.name.name.clone(),
-                        fixed: item.fix,
-                        value: None,
-                        transfer: Some(tf),
-                        span: item.span,
-                    });
-                    continue;
+                    transfer = Some(tf);
+                    None
                 }
                 (Some(e), _) => {
                     let Some((dim, v)) = self.constant(e, "a stage value") else {
@@ -115,7 +111,7 @@ impl Checker<'_> {
                 tunable: item.name.name.clone(),
                 fixed: item.fix,
                 value,
-                transfer: None,
+                transfer,
                 span: item.span,
             });
         }
