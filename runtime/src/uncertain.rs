@@ -261,33 +261,22 @@ impl UncertainSystem {
         let root: Vec<f64> = (0..k).map(|i| (0.5 * (hi[i] - lo[i])).sqrt()).collect();
         let q = self.channels.len();
         let (m, (nu, ny)) = (&self.m, (self.m.ninputs(), self.m.noutputs()));
-        // Inputs [w_c; w'; d] → M's inputs [w_c + R^{1/2} w'; d]; outputs [z; R^{1/2} z; e].
-        let tin = Mat::from_fn(nu, nu + q, |i, j| {
-            if j < q {
-                f64::from(u8::from(i == j))
-            } else if j < 2 * q {
-                if i == j - q {
-                    root[self.channels[i]]
-                } else {
-                    0.0
+        // [z; R^{1/2} z; e] from [z; e] (`n` channels, the first `q` of them Δ's); its
+        // transpose maps the inputs [w_c; w'; d] to [w_c + R^{1/2} w'; d].
+        let copy = |n: usize| {
+            Mat::from_fn(n + q, n, |i, j| match i {
+                _ if i < q => f64::from(u8::from(i == j)),
+                _ if i < 2 * q => {
+                    if j == i - q {
+                        root[self.channels[j]]
+                    } else {
+                        0.0
+                    }
                 }
-            } else {
-                f64::from(u8::from(i == j - q))
-            }
-        });
-        let tout = Mat::from_fn(ny + q, ny, |i, j| {
-            if i < q {
-                f64::from(u8::from(i == j))
-            } else if i < 2 * q {
-                if j == i - q {
-                    root[self.channels[j]]
-                } else {
-                    0.0
-                }
-            } else {
-                f64::from(u8::from(i - q == j))
-            }
-        });
+                _ => f64::from(u8::from(i - q == j)),
+            })
+        };
+        let (tin, tout) = (copy(nu).transpose().to_owned(), copy(ny));
         let rename = |names: &[String], tag: &str| -> Vec<String> {
             let mut out: Vec<String> = names[..q].to_vec();
             out.extend(names[..q].iter().map(|n| format!("{n}{tag}")));
