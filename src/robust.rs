@@ -16,8 +16,9 @@
 //! JSON (`--json`), stable keys: `model`, `requirements` [{`name`, `lower`, `upper`
 //! (`null` when infinite or not computed), `omega` (rad/s, `null` at infinite frequency),
 //! `upper_omega` (rad/s: where the per-frequency upper bound peaks, or where its
-//! certificate failed when `upper` is `null`; `null` when not computed), `boxes` (sub-boxes
-//! of the upper bound: 1 without `--split`, 0 when not computed), `worst` {parameter:
+//! certificate failed when `upper` is `null`; `null` when not computed), `boxes` (boxes
+//! certified for the upper bound: the whole box, plus with `--split` the sub-boxes of the
+//! frequency bands it left to splitting; 0 when not computed), `worst` {parameter:
 //! physical value (SI, radians)}}], `stability_margin` {`lower`, `upper`, `omega` (rad/s,
 //! of the destabilising point's crossing pole), `mu_omega` (rad/s, where the μ bound behind
 //! `lower` peaks), `destabilizing` {parameter: physical value} or `null`} (the
@@ -58,9 +59,9 @@ pub struct RobustArgs {
     /// Analyse only this requirement (repeatable; default: all).
     #[arg(long = "requirement", value_name = "NAME")]
     requirements: Vec<String>,
-    /// Branch and bound for the upper bounds: split the parameter box into at most this
-    /// many sub-boxes, certified one by one, until the upper bound is within 5 % of the
-    /// lower one (1: the whole box only). Each sub-box costs a certificate.
+    /// Branch and bound for the upper bounds: where the whole box's bound is more than 5 %
+    /// above the lower one, split the parameter box into at most this many sub-boxes per
+    /// frequency band, each certified over that band only (1: the whole box only).
     #[arg(long, value_name = "BOXES", default_value_t = 1,
           value_parser = clap::value_parser!(u32).range(1..))]
     split: u32,
@@ -287,10 +288,11 @@ fn upper_omega(r: &RequirementResult) -> Value {
     num(r.wc.upper_omega)
 }
 
-/// The number of sub-boxes of the upper bound (1 without splitting, 0 when not computed).
+/// The boxes certified for the upper bound: the whole box, plus the sub-boxes of the
+/// frequency bands it left to splitting (0 when not computed).
 fn boxes(r: &RequirementResult) -> usize {
     match (&r.wc.split, &r.wc.certificate) {
-        (Some(s), _) => s.boxes.len(),
+        (Some(s), _) => 1 + s.nboxes(),
         (None, Some(_)) => 1,
         (None, None) => 0,
     }

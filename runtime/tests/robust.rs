@@ -454,33 +454,53 @@ fn splitting_the_box_tightens_a_conservative_bound() {
         ws.lower,
         ws.upper
     );
-    assert!(split.boxes.len() >= 2 && split.boxes.len() <= 8);
-    // A tiling: volumes add up to the box's, and sampled points fall in exactly one box
-    // (boundaries aside).
+    assert!(!split.bands.is_empty());
     let k = sys.parameters().len();
-    let volume: f64 = split
-        .boxes
-        .iter()
-        .map(|b| (0..k).map(|i| b.hi[i] - b.lo[i]).product::<f64>())
-        .sum();
-    assert!(
-        (volume - 2f64.powi(k as i32)).abs() < 1e-12,
-        "volume {volume}"
-    );
-    for j in 0..50 {
-        let d = skychain_runtime::robust::sample_delta(k, 7, j);
-        let inside: Vec<_> = split
+    for band in &split.bands {
+        assert!(band.boxes.len() >= 2 && band.boxes.len() <= 8);
+        assert!(band.lo < band.hi);
+        // A tiling: volumes add up to the box's, and sampled points fall in exactly one box
+        // (boundaries aside).
+        let volume: f64 = band
             .boxes
             .iter()
-            .filter(|b| (0..k).all(|i| b.lo[i] <= d[i] && d[i] <= b.hi[i]))
-            .collect();
-        assert_eq!(inside.len(), 1, "{d:?}");
-        let g = skychain_runtime::norms::hinf_norm(&sys.at_delta(&d).unwrap()).unwrap();
+            .map(|b| (0..k).map(|i| b.hi[i] - b.lo[i]).product::<f64>())
+            .sum();
         assert!(
-            g.value <= inside[0].level(),
-            "{d:?}: {} > {}",
-            g.value,
-            inside[0].level()
+            (volume - 2f64.powi(k as i32)).abs() < 1e-12,
+            "volume {volume}"
         );
+        // Over the band, each sub-box's level bounds the gain of its points.
+        let top = if band.hi.is_finite() {
+            band.hi
+        } else {
+            1e4 * band.lo.max(1.0)
+        };
+        let omegas: Vec<f64> = (0..=40)
+            .map(|i| band.lo.max(1e-6) * (top / band.lo.max(1e-6)).powf(f64::from(i) / 40.0))
+            .collect();
+        for j in 0..50 {
+            let d = skychain_runtime::robust::sample_delta(k, 7, j);
+            let inside: Vec<_> = band
+                .boxes
+                .iter()
+                .filter(|b| (0..k).all(|i| b.lo[i] <= d[i] && d[i] <= b.hi[i]))
+                .collect();
+            assert_eq!(inside.len(), 1, "{d:?}");
+            let s = skychain_runtime::freqresp::sigma(&sys.at_delta(&d).unwrap(), &omegas).unwrap();
+            let g = s.iter().map(|v| v[0]).fold(0.0_f64, f64::max);
+            assert!(
+                g <= inside[0].level(),
+                "{d:?}: {} > {}",
+                g,
+                inside[0].level()
+            );
+        }
+    }
+    // And the whole bound holds everywhere.
+    for j in 0..50 {
+        let d = skychain_runtime::robust::sample_delta(k, 7, j);
+        let g = skychain_runtime::norms::hinf_norm(&sys.at_delta(&d).unwrap()).unwrap();
+        assert!(g.value <= ws.upper, "{d:?}: {} > {}", g.value, ws.upper);
     }
 }

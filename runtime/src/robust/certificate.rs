@@ -23,7 +23,9 @@
 //! exceeds it, checks `Φ(ω₀) < 0` by a Cholesky factorisation, and advances the frontier to
 //! the end of the certified interval. The certified quadratic forms only decrease when the
 //! level is raised (the level enters as `−level² · (positive semidefinite)`), so intervals
-//! certified at a lower level stay valid. The sweep ends with `Φ(∞) = R̃ < 0`.
+//! certified at a lower level stay valid. The sweep ends with `Φ(∞) = R̃ < 0`. A [`Sweep`]
+//! may cover a band only, and may cap the level: the frequencies whose bound exceeds the
+//! cap are then left as [`Gap`]s for the branch and bound of [`super::split`].
 
 use nalgebra::Complex;
 use rayon::prelude::*;
@@ -233,6 +235,11 @@ pub fn crossings(sys: &StateSpace, mult: &Multiplier) -> Result<Option<Vec<f64>>
 /// the level.
 const SWEEP_SLACK: f64 = 1.1;
 
+/// A capped sweep leaves a gap where the bound exceeds the cap divided by this: the
+/// frequencies it covers keep some slack below the level (a nearly tangent multiplier
+/// certifies only a sliver around its frequency).
+const CAP_SLACK: f64 = 1.02;
+
 /// A bound problem to certify over frequency.
 pub(crate) trait BoundProblem: Sync {
     /// The (equilibrated) system whose inequality is certified.
@@ -274,7 +281,43 @@ pub struct CertifiedInterval {
     pub theta: Vec<f64>,
 }
 
-/// A certified bound: `level` holds on every frequency of `[0, ∞]`.
+/// The frequency range a certificate covers, and the cap above which a frequency is left
+/// uncovered instead of raising the level.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sweep {
+    /// Lowest frequency covered (rad/s).
+    pub from: f64,
+    /// Highest frequency covered (rad/s; `∞` includes `ω = ∞`).
+    pub to: f64,
+    /// Where the per-frequency bound exceeds this (or is infinite), the sweep leaves a
+    /// [`Gap`] and goes on; `∞`: never (an infinite bound then ends the certificate with an
+    /// infinite level).
+    pub cap: f64,
+}
+
+impl Sweep {
+    /// `[0, ∞]`, no cap.
+    pub const FULL: Self = Self {
+        from: 0.0,
+        to: f64::INFINITY,
+        cap: f64::INFINITY,
+    };
+}
+
+/// A frequency band a capped [`Sweep`] left uncovered: the per-frequency bound exceeds the
+/// cap somewhere in `[lo, hi]` (to be covered otherwise, e.g. by sub-boxes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gap {
+    /// Lower end, rad/s.
+    pub lo: f64,
+    /// Upper end, rad/s (`∞`: up to and including `ω = ∞`).
+    pub hi: f64,
+    /// Where the largest bound of the band was met (rad/s).
+    pub omega: f64,
+}
+
+/// A certified bound: `level` holds on every frequency of the sweep's range outside the
+/// `gaps` (on the whole range when there is none).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Certificate {
     /// The certified level (`+∞` when no finite level could be certified).
@@ -283,17 +326,22 @@ pub struct Certificate {
     pub peak_omega: f64,
     /// The largest per-frequency bound found (the level is this times `1 + margin`).
     pub peak_value: f64,
-    /// The certified intervals covering `[0, ∞]`, in increasing frequency.
+    /// The certified intervals covering the range but the gaps, in increasing frequency.
     pub intervals: Vec<CertifiedInterval>,
+    /// The bands left uncovered by a capped sweep, in increasing frequency (none when the
+    /// sweep has no cap).
+    pub gaps: Vec<Gap>,
 }
 
 impl Certificate {
-    fn infinite(omega: f64) -> Self {
+    /// No finite level: the bound is infinite at `omega`.
+    pub fn infinite(omega: f64) -> Self {
         Self {
             level: f64::INFINITY,
             peak_omega: omega,
             peak_value: f64::INFINITY,
             intervals: Vec::new(),
+            gaps: Vec::new(),
         }
     }
 }
@@ -325,18 +373,26 @@ pub(crate) fn peak_grid(sys: &StateSpace) -> Result<Vec<f64>, RobustError> {
     Ok(grid)
 }
 
-/// Certifies a bound over `[0, ∞]` (see the module documentation). `margin` is the
-/// relative excess of the certified level over the largest per-frequency bound found.
+/// Certifies a bound over the range of `sweep` (see the module documentation). `margin` is
+/// the relative excess of the certified level over the largest per-frequency bound found.
 /// `known_lower` is a value the bound cannot beat (an attained gain; `0` if none is known):
 /// the per-frequency optimisations stop once they are below it, since no level under
-/// `known_lower · (1 + margin)` could be certified anyway.
+/// `known_lower · (1 + margin)` could be certified anyway. With a finite cap, the level is
+/// the cap's (times `1 + margin`), and a frequency whose bound exceeds the cap (divided by
+/// [`CAP_SLACK`]) starts a [`Gap`], which ends at the first frequency of a geometric scan
+/// (steps from 0.1 % growing to 10 %) whose bound is back under it.
 pub(crate) fn certify<P: BoundProblem>(
     problem: &P,
     margin: f64,
     max_steps: usize,
     known_lower: f64,
+    sweep: Sweep,
 ) -> Result<Certificate, RobustError> {
     let sys = problem.system();
+    let capped = sweep.cap.is_finite();
+    let over = |b: &Option<super::scalings::FrequencyBound>| {
+        b.as_ref().is_none_or(|b| b.value > sweep.cap / CAP_SLACK)
+    };
     let known_lower = if known_lower.is_finite() {
         known_lower.max(0.0)
     } else {
@@ -344,18 +400,33 @@ pub(crate) fn certify<P: BoundProblem>(
     };
     // 1. Peak of the per-frequency bound on a grid, then a golden-section refinement.
     let mut grid = peak_grid(sys)?;
-    grid.push(f64::INFINITY);
+    let grid_top = grid.last().copied().unwrap_or(0.0);
+    grid.retain(|&w| w >= sweep.from && w <= sweep.to);
+    grid.push(sweep.from);
+    if sweep.to.is_finite() {
+        grid.push(sweep.to);
+    }
+    grid.sort_by(f64::total_cmp);
+    grid.dedup();
+    grid.push(sweep.to);
     let grid_target = known_lower * (1.0 + 0.5 * margin);
     let values: Vec<Option<super::scalings::FrequencyBound>> = grid
         .par_iter()
         .map(|&w| problem.bound(&problem.response(w)?, None, grid_target))
         .collect::<Result<_, _>>()?;
-    if let Some(k) = values.iter().position(Option::is_none) {
+    if !capped && let Some(k) = values.iter().position(Option::is_none) {
         return Ok(Certificate::infinite(grid[k]));
     }
+    // Under a cap, the frequencies above it are the gaps' business, not the level's.
     let vals: Vec<f64> = values
         .iter()
-        .map(|b| b.as_ref().map_or(0.0, |b| b.value))
+        .map(|b| {
+            if over(b) {
+                0.0
+            } else {
+                b.as_ref().map_or(0.0, |b| b.value)
+            }
+        })
         .collect();
     let (kmax, mut peak) =
         vals.iter().enumerate().fold(
@@ -368,6 +439,7 @@ pub(crate) fn certify<P: BoundProblem>(
         && grid[kmax + 1].is_finite()
         && grid[kmax - 1] > 0.0
         && peak > grid_target
+        && !capped
     {
         let warm = values[kmax].as_ref().map(|b| b.theta.clone());
         let eval = |lw: f64| -> Result<f64, RobustError> {
@@ -405,10 +477,16 @@ pub(crate) fn certify<P: BoundProblem>(
         }
     }
     let floor = 1e-12;
-    let mut level = (peak.max(known_lower) * (1.0 + margin)).max(floor);
+    // Under a cap the level is the cap's: the frequencies left covered have slack.
+    let mut level = if capped {
+        sweep.cap * (1.0 + margin)
+    } else {
+        (peak.max(known_lower) * (1.0 + margin)).max(floor)
+    };
     // 2. The sweep.
     let mut intervals = Vec::new();
-    let (mut front, mut h, mut exact) = (0.0_f64, 0.02_f64, true);
+    let mut gaps = Vec::new();
+    let (mut front, mut h, mut exact) = (sweep.from, 0.02_f64, true);
     let mut warm: Option<Vec<f64>> = None;
     let mut steps = 0;
     loop {
@@ -425,7 +503,22 @@ pub(crate) fn certify<P: BoundProblem>(
         // A bound well below the level will do (the interval it certifies grows with the
         // slack; near the peak the optimisation runs to its end).
         let target = level / SWEEP_SLACK;
-        let Some(mut b) = problem.bound(&m, warm.as_deref(), target)? else {
+        let first = problem.bound(&m, warm.as_deref(), target)?;
+        if capped && over(&first) {
+            // A gap from the frontier to where the bound is back under the cap.
+            let (gap, resume) = scan_gap(problem, front, w0, first, sweep, grid_top, target)?;
+            gaps.push(gap);
+            match resume {
+                Some((w, theta)) => {
+                    // Resume with the scalings that brought the bound back under the cap.
+                    (front, h, exact) = (w, 0.02, true);
+                    warm = Some(theta);
+                    continue;
+                }
+                None => break,
+            }
+        }
+        let Some(mut b) = first else {
             return Ok(Certificate::infinite(w0));
         };
         if warm.is_some() && b.value * (1.0 + 0.25 * margin) >= level {
@@ -485,6 +578,9 @@ pub(crate) fn certify<P: BoundProblem>(
                     theta: b.theta.clone(),
                 });
                 warm = Some(b.theta.clone());
+                if hi >= sweep.to && sweep.to.is_finite() {
+                    break;
+                }
                 if hi.is_infinite() {
                     // Φ(∞) < 0 closes the cover (well-posedness at infinity).
                     let dinf = problem.response(f64::INFINITY)?;
@@ -521,7 +617,65 @@ pub(crate) fn certify<P: BoundProblem>(
         peak_omega,
         peak_value: peak,
         intervals,
+        gaps,
     })
+}
+
+/// Where a capped sweep resumes after a gap (rad/s), with the scalings that brought the
+/// bound back under the cap; `None`: nowhere, the gap runs to the sweep's end.
+type Resume = Option<(f64, Vec<f64>)>;
+
+/// The gap a capped sweep leaves from its frontier `front`, where the bound `first` at
+/// `w0 ≥ front` exceeds the cap: scans up geometrically (relative steps from 0.1 %,
+/// doubling up to 10 %) to the first frequency whose bound is under the cap, which is
+/// returned with its scalings to resume the sweep from; `None` when there is none up to the
+/// sweep's end (past `grid_top`, the top of the peak grid, the gap runs to `∞`).
+fn scan_gap<P: BoundProblem>(
+    problem: &P,
+    front: f64,
+    w0: f64,
+    first: Option<super::scalings::FrequencyBound>,
+    sweep: Sweep,
+    grid_top: f64,
+    target: f64,
+) -> Result<(Gap, Resume), RobustError> {
+    let value =
+        |b: &Option<super::scalings::FrequencyBound>| b.as_ref().map_or(f64::INFINITY, |b| b.value);
+    let (mut worst, mut worst_omega) = (value(&first), w0);
+    let mut warm = first.map(|b| b.theta);
+    let (mut w, mut step) = (w0.max(1e-6 * grid_top.max(1e-6)), 1e-3);
+    loop {
+        w *= 1.0 + step;
+        step = (2.0 * step).min(0.1);
+        if w >= sweep.to || (sweep.to.is_infinite() && w > grid_top) {
+            let gap = Gap {
+                lo: front,
+                hi: sweep.to,
+                omega: worst_omega,
+            };
+            return Ok((gap, None));
+        }
+        let b = problem.bound(
+            &problem.response(w)?,
+            warm.as_deref(),
+            target.min(sweep.cap),
+        )?;
+        let v = value(&b);
+        if let Some(b) = b.as_ref().filter(|_| v <= sweep.cap / CAP_SLACK) {
+            let gap = Gap {
+                lo: front,
+                hi: w,
+                omega: worst_omega,
+            };
+            return Ok((gap, Some((w, b.theta.clone()))));
+        }
+        if v > worst {
+            (worst, worst_omega) = (v, w);
+        }
+        if let Some(b) = b {
+            warm = Some(b.theta);
+        }
+    }
 }
 
 /// Cuts `(lo, hi) ∋ w0` at the first spot frequency (64 on each side, geometric) where

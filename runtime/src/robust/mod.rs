@@ -41,6 +41,7 @@ pub mod wcgain;
 
 mod small;
 
+pub use certificate::{Gap, Sweep};
 pub use channels::select_channels;
 pub use error::RobustError;
 pub use gradient::{GainAtDelta, gain_and_gradient};
@@ -48,5 +49,5 @@ pub use montecarlo::{sample_delta, sample_map};
 pub use robstab::{RobstabOptions, RobustStability, robust_stability};
 pub use scalings::{FULL_SCALING_LIMIT, ScalingStructure};
 pub use small::CMat;
-pub use split::{SplitBound, SplitOptions, SubBox};
+pub use split::{Band, SplitBound, SplitOptions, SubBox};
 pub use wcgain::{WcGainOptions, WorstCaseGain, worst_case_gain};

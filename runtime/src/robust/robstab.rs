@@ -19,7 +19,7 @@
 use rayon::prelude::*;
 
 use super::RobustError;
-use super::certificate::{BoundProblem, Certificate, Multiplier, certify};
+use super::certificate::{BoundProblem, Certificate, Multiplier, Sweep, certify};
 use super::montecarlo::sample_delta;
 use super::scalings::{FrequencyBound, RealBlocks, ScalingPlan, ScalingStructure, rs_mu_upper};
 use super::small::CMat;
@@ -238,7 +238,7 @@ pub fn robust_stability(
         ev: FrequencyEvaluator::new(&eq)?,
         sys: eq,
     };
-    let cert = certify(&problem, opts.margin, opts.max_intervals, 0.0)?;
+    let cert = certify(&problem, opts.margin, opts.max_intervals, 0.0, Sweep::FULL)?;
     let lower = if cert.level.is_finite() {
         1.0 / cert.level
     } else {

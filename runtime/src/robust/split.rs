@@ -1,29 +1,35 @@
-//! Branch and bound over the parameter box: a certified upper bound over `[−1, 1]^k` as
-//! the largest of certified bounds over sub-boxes (MATLAB `wcgain` does the same).
+//! Branch and bound over the parameter box, frequency by frequency band: a certified upper
+//! bound over `[−1, 1]^k` as the largest of certified bounds over sub-boxes (MATLAB
+//! `wcgain` and `robstab` do the same).
 //!
 //! D,G scalings of repeated real parameters are conservative, the more so the wider the
 //! box and the more repeated the parameters; over a smaller box the bound tightens. The
 //! supremum over the box is the largest supremum over any cover of it, so certified bounds
-//! of the sub-boxes of a partition give a certified bound of the box. Each sub-box is a
-//! renormalised [`UncertainSystem::restricted`], certified like the whole box.
+//! of the sub-boxes of a partition give a certified bound of the box, and the partition may
+//! differ from one frequency band to the next. Each sub-box is a renormalised
+//! [`UncertainSystem::restricted`].
 //!
-//! The driver: start from the whole box and its certificate; while the largest sub-box
-//! bound exceeds the attained lower bound by more than the tolerance and the box budget
-//! allows, split that sub-box in two halves along the parameter for which the larger of the
-//! halves' per-frequency bounds at its critical frequency is smallest (the widest on ties
-//! or when none is finite), and certify both halves. A sub-box whose centre is unstable
-//! ends the search: the box is not robustly stable, and the centre is the witness.
+//! The driver: the whole box is first certified with its per-frequency bound capped at the
+//! goal (the attained lower bound times `1 + tolerance`); the bands where it exceeds the cap
+//! are left as [`Gap`]s (a lightly damped mode whose frequency the parameters move is the
+//! typical one). Each gap gets its own partition: starting from the whole box, while the
+//! largest sub-box bound over the band exceeds the goal and the box budget allows, the worst
+//! sub-box is split in two halves along the parameter for which the larger of the halves'
+//! per-frequency bounds at its critical frequency is smallest (the widest on ties or when
+//! none is finite), and both halves are certified over the band. A sub-box whose centre is
+//! unstable ends the search: the box is not robustly stable, and the centre is the witness.
 
 use rayon::prelude::*;
 
 use super::RobustError;
-use super::certificate::Certificate;
+use super::certificate::{Certificate, Gap, Sweep};
 use crate::uncertain::UncertainSystem;
 
 /// Options of the box splitting.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SplitOptions {
-    /// The most sub-boxes of the partition (default 1: no splitting).
+    /// The most sub-boxes of the partition of each frequency band (default 1: no
+    /// splitting).
     pub max_boxes: usize,
     /// Relative gap `upper ≤ lower · (1 + tolerance)` at which splitting stops (default
     /// 0.05, MATLAB `wcgain`'s relative tolerance).
@@ -39,70 +45,138 @@ impl Default for SplitOptions {
     }
 }
 
-/// One sub-box `lo ≤ δ ≤ hi` of the normalised box with its certificate.
+/// One sub-box `lo ≤ δ ≤ hi` of the normalised box with its certificate over a band.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SubBox {
     /// Lower corner (normalised δ of the whole box).
     pub lo: Vec<f64>,
     /// Upper corner.
     pub hi: Vec<f64>,
-    /// Its certificate (level `+∞` when none is finite).
+    /// Its certificate over the band (level `+∞` when none is finite).
     pub certificate: Certificate,
 }
 
 impl SubBox {
-    /// The certified bound over the sub-box.
+    /// The certified bound over the sub-box and the band.
     pub fn level(&self) -> f64 {
         self.certificate.level
+    }
+}
+
+/// The partition of the box over one frequency band `[lo, hi]` (a gap of the whole box's
+/// certificate).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Band {
+    /// Lower end, rad/s.
+    pub lo: f64,
+    /// Upper end, rad/s (`∞` includes `ω = ∞`).
+    pub hi: f64,
+    /// The partition, in the order it was produced.
+    pub boxes: Vec<SubBox>,
+}
+
+impl Band {
+    /// The certified bound over the band: the largest sub-box level.
+    pub fn level(&self) -> f64 {
+        self.boxes
+            .iter()
+            .map(SubBox::level)
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 }
 
 /// The outcome of [`split_bound`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct SplitBound {
-    /// The certified bound over the whole box: the largest sub-box level (`+∞` if one is
-    /// infinite).
+    /// The certified bound over the whole box and all frequencies: the largest of the whole
+    /// box's level outside the bands and of the bands' levels (`+∞` if one is infinite).
     pub level: f64,
-    /// The partition, in the order it was produced.
-    pub boxes: Vec<SubBox>,
+    /// The partitioned bands, in increasing frequency.
+    pub bands: Vec<Band>,
     /// A normalised point of the whole box whose system is unstable (the centre of a
     /// sub-box), when one was met.
     pub unstable_point: Option<Vec<f64>>,
+}
+
+impl SplitBound {
+    /// Sub-boxes over all bands.
+    pub fn nboxes(&self) -> usize {
+        self.bands.iter().map(|b| b.boxes.len()).sum()
+    }
 }
 
 /// Sub-boxes narrower than this (in normalised units) are not split further.
 const MIN_WIDTH: f64 = 1e-3;
 
 /// The branch and bound of the module documentation. `root` is the certificate of the whole
-/// box; `certify_box` certifies a restricted system; `bound_at` is the per-frequency bound of
-/// a restricted system at ω (`+∞` when infinite), used to choose the split parameter.
+/// box capped at `goal`; `certify_box` certifies a restricted system over a sweep (a band,
+/// uncapped); `bound_at` is the per-frequency bound of a restricted system at ω (`+∞` when
+/// infinite), used to choose the split parameter.
 pub(crate) fn split_bound<C, B>(
     sys: &UncertainSystem,
-    lower: f64,
-    root: Certificate,
-    opts: &SplitOptions,
+    goal: f64,
+    root: &Certificate,
+    max_boxes: usize,
     certify_box: C,
     bound_at: B,
 ) -> Result<SplitBound, RobustError>
 where
-    C: Fn(&UncertainSystem) -> Result<Certificate, RobustError> + Sync,
+    C: Fn(&UncertainSystem, Sweep) -> Result<Certificate, RobustError> + Sync,
     B: Fn(&UncertainSystem, f64) -> Result<f64, RobustError> + Sync,
 {
-    if !(opts.tolerance >= 0.0 && opts.tolerance.is_finite() && opts.max_boxes >= 1) {
-        return Err(RobustError::InvalidOption(format!(
-            "box splitting: the tolerance must be a non-negative number and the box budget at least 1, got {} and {}",
-            opts.tolerance, opts.max_boxes
-        )));
+    let mut bands = Vec::with_capacity(root.gaps.len());
+    for gap in &root.gaps {
+        let (band, unstable) = split_band(sys, goal, gap, max_boxes, &certify_box, &bound_at)?;
+        bands.push(band);
+        if unstable.is_some() {
+            return Ok(SplitBound {
+                level: f64::INFINITY,
+                bands,
+                unstable_point: unstable,
+            });
+        }
     }
+    let level = bands.iter().map(Band::level).fold(root.level, f64::max);
+    Ok(SplitBound {
+        level,
+        bands,
+        unstable_point: None,
+    })
+}
+
+/// The partition of one gap (see the module documentation), and an unstable sub-box centre
+/// if one was met.
+fn split_band<C, B>(
+    sys: &UncertainSystem,
+    goal: f64,
+    gap: &Gap,
+    max_boxes: usize,
+    certify_box: &C,
+    bound_at: &B,
+) -> Result<(Band, Option<Vec<f64>>), RobustError>
+where
+    C: Fn(&UncertainSystem, Sweep) -> Result<Certificate, RobustError> + Sync,
+    B: Fn(&UncertainSystem, f64) -> Result<f64, RobustError> + Sync,
+{
     let k = sys.parameters().len();
     let reps = sys.repetitions();
+    let sweep = Sweep {
+        from: gap.lo,
+        to: gap.hi,
+        cap: f64::INFINITY,
+    };
+    // The whole box over the band: above the cap somewhere, first to be split.
     let mut boxes = vec![SubBox {
         lo: vec![-1.0; k],
         hi: vec![1.0; k],
-        certificate: root,
+        certificate: Certificate::infinite(gap.omega),
     }];
-    let goal = lower * (1.0 + opts.tolerance);
-    while boxes.len() < opts.max_boxes {
+    let band = |boxes: Vec<SubBox>| Band {
+        lo: gap.lo,
+        hi: gap.hi,
+        boxes,
+    };
+    while boxes.len() < max_boxes {
         let (worst, level) = boxes
             .iter()
             .enumerate()
@@ -157,13 +231,9 @@ where
             let abscissa = crate::analysis::spectral_abscissa(sub.interconnection())?;
             if abscissa >= 0.0 {
                 let centre = lo.iter().zip(&hi).map(|(a, b)| 0.5 * (a + b)).collect();
-                return Ok(SplitBound {
-                    level: f64::INFINITY,
-                    boxes,
-                    unstable_point: Some(centre),
-                });
+                return Ok((band(boxes), Some(centre)));
             }
-            let certificate = certify_box(&sub)?;
+            let certificate = certify_box(&sub, sweep)?;
             children.push(SubBox {
                 lo,
                 hi,
@@ -173,13 +243,5 @@ where
         boxes.remove(worst);
         boxes.extend(children);
     }
-    let level = boxes
-        .iter()
-        .map(SubBox::level)
-        .fold(f64::NEG_INFINITY, f64::max);
-    Ok(SplitBound {
-        level,
-        boxes,
-        unstable_point: None,
-    })
+    Ok((band(boxes), None))
 }

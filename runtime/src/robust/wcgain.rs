@@ -14,7 +14,7 @@
 use rayon::prelude::*;
 
 use super::RobustError;
-use super::certificate::{BoundProblem, Certificate, Multiplier, certify};
+use super::certificate::{BoundProblem, Certificate, Multiplier, Sweep, certify};
 use super::gradient::DeltaGain;
 use super::montecarlo::sample_delta;
 use super::scalings::{FrequencyBound, RealBlocks, ScalingPlan, ScalingStructure, wc_gain_upper};
@@ -89,7 +89,8 @@ pub struct WorstCaseGain {
     /// Frequency where the per-frequency upper bound peaks (rad/s).
     pub upper_omega: f64,
     /// The certificate of the upper bound over the whole box, when one was computed (its
-    /// level is `upper` unless the box was split).
+    /// level is `upper` unless the box was split; with splitting it is capped at the goal
+    /// and its gaps are the bands of the partitions).
     pub certificate: Option<Certificate>,
     /// The partition of the box when it was split (see [`super::split`]): `upper` is its
     /// level.
@@ -309,21 +310,33 @@ pub fn worst_case_gain(
         return Ok(out);
     }
     let problem = WcProblem::new(sys, opts.scalings)?;
-    let cert = certify(&problem, opts.margin, opts.max_intervals, lower)?;
-    out.upper = cert.level;
-    out.upper_omega = cert.peak_omega;
-    if opts.split.max_boxes > 1 && cert.level > lower * (1.0 + opts.split.tolerance) {
+    let goal = lower * (1.0 + opts.split.tolerance);
+    let splitting = opts.split.max_boxes > 1;
+    // With splitting, the whole box leaves the bands above the goal to sub-boxes.
+    let sweep = Sweep {
+        cap: if splitting { goal } else { f64::INFINITY },
+        ..Sweep::FULL
+    };
+    let cert = certify(&problem, opts.margin, opts.max_intervals, lower, sweep)?;
+    out.upper = if cert.gaps.is_empty() {
+        cert.level
+    } else {
+        f64::INFINITY
+    };
+    out.upper_omega = cert.gaps.first().map_or(cert.peak_omega, |g| g.omega);
+    if splitting && !cert.gaps.is_empty() {
         let split = split_bound(
             sys,
-            lower,
-            cert.clone(),
-            &opts.split,
-            |sub| {
+            goal,
+            &cert,
+            opts.split.max_boxes,
+            |sub, band| {
                 certify(
                     &WcProblem::new(sub, opts.scalings)?,
                     opts.margin,
                     opts.max_intervals,
                     lower,
+                    band,
                 )
             },
             |sub, omega| {
@@ -334,11 +347,15 @@ pub fn worst_case_gain(
         )?;
         out.upper = split.level;
         if let Some(b) = split
-            .boxes
+            .bands
             .iter()
+            .flat_map(|band| &band.boxes)
             .max_by(|a, b| a.level().total_cmp(&b.level()))
+            && b.level() >= cert.level
         {
             out.upper_omega = b.certificate.peak_omega;
+        } else {
+            out.upper_omega = cert.peak_omega;
         }
         if let Some(point) = &split.unstable_point {
             // A destabilising point of the box: the worst-case gain is infinite.
