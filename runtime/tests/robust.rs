@@ -504,3 +504,70 @@ fn splitting_the_box_tightens_a_conservative_bound() {
         assert!(g.value <= ws.upper, "{d:?}: {} > {}", g.value, ws.upper);
     }
 }
+
+/// Two lightly damped modes (ζ = 0.005 near 1 rad/s) and four non-symmetric stiffness
+/// perturbations `−a f_i (g_iᵀ (x, v))`, each its own parameter on [−1, 1]: the `t`-th
+/// draw of a seeded generator.
+fn lightly_damped_system(t: usize) -> UncertainSystem {
+    let mut rng = Lcg(11);
+    let (n, c, amp) = (2, 0.01, 0.2);
+    let mut draw = || {
+        let k0 = [1.0, 1.0 + 0.05 * rng.next()];
+        let dirs: Vec<(Vec<f64>, Vec<f64>)> = (0..4)
+            .map(|_| {
+                let f: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+                let mut g: Vec<f64> = f.iter().map(|x| x + 0.3 * rng.next()).collect();
+                g.extend((0..n).map(|_| 0.02 * rng.next()));
+                (f, g)
+            })
+            .collect();
+        (k0, dirs)
+    };
+    let (k0, dirs) = (0..=t).map(|_| draw()).last().expect("a draw");
+    let q = dirs.len();
+    let a = Mat::from_fn(2 * n, 2 * n, |i, j| match (i < n, j < n) {
+        (true, false) if j == n + i => 1.0,
+        (false, true) if j == i - n => -k0[j],
+        (false, false) if j == i => -c,
+        _ => 0.0,
+    });
+    let b = Mat::from_fn(
+        2 * n,
+        q,
+        |i, j| if i >= n { -amp * dirs[j].0[i - n] } else { 0.0 },
+    );
+    let cz = Mat::from_fn(q, 2 * n, |i, j| dirs[i].1[j]);
+    let m = StateSpace::new(a, b, cz, Mat::zeros(q, q)).unwrap();
+    let params = (0..q)
+        .map(|i| param(&format!("k{i}"), 0.0, -1.0, 1.0))
+        .collect();
+    UncertainSystem::new(m, params, (0..q).collect()).unwrap()
+}
+
+#[test]
+fn the_margin_certificate_crosses_a_lightly_damped_resonance() {
+    // The Hamiltonian of the certificate carries the modes' mirrored pairs, damped far
+    // below the imaginary-axis tolerance: taken for crossings, they stopped the sweep at
+    // the resonance ("no interval around the frontier").
+    let sys = lightly_damped_system(5);
+    let k = sys.parameters().len();
+    let rs = robust_stability(&sys, &RobstabOptions::default()).unwrap();
+    assert!(
+        rs.lower > 0.3 && rs.lower <= rs.upper && rs.upper.is_finite(),
+        "[{}, {}]",
+        rs.lower,
+        rs.upper
+    );
+    assert!(!rs.certificate.intervals.is_empty());
+    // The certified box is stable: points inside it (vertices and random), scaled to
+    // just under the lower bound.
+    for j in 0..64 {
+        let d = skychain_runtime::robust::sample_delta(k, 3, j);
+        let d: Vec<f64> = d
+            .iter()
+            .map(|&x| 0.999 * rs.lower * if j % 2 == 0 { x.signum() } else { x })
+            .collect();
+        let a = skychain_runtime::analysis::spectral_abscissa(&sys.at_delta(&d).unwrap()).unwrap();
+        assert!(a < 0.0, "{d:?}: abscissa {a}");
+    }
+}

@@ -122,6 +122,25 @@ pub fn crossings(sys: &StateSpace, mult: &Multiplier) -> Result<Option<Vec<f64>>
     if n == 0 {
         return Ok(Some(Vec::new()));
     }
+    // Φ < 0 at ω, from the normalised M'(jω) = C'(jωI − A)⁻¹B' + D' (balanced states).
+    let negative_at = |omega: f64| -> bool {
+        let shifted = CMat::from_fn(n, n, |i, j| {
+            let diag = if i == j {
+                Complex::new(0.0, omega)
+            } else {
+                Complex::new(0.0, 0.0)
+            };
+            diag - a[(i, j)]
+        });
+        let Some(x) = shifted.lu().solve(&b) else {
+            return false;
+        };
+        let m = &c * x + &d;
+        let ms = mul(&m, true, &mult.s, false);
+        let phi =
+            mul(&mul(&m, true, &mult.q, false), false, &m, false) + &ms + ms.adjoint() + &mult.r;
+        is_negative_definite(&phi)
+    };
     let l = (d.adjoint() * &mult.q + mult.s.adjoint()) * &c;
     // 1. The extended pencil (no inversion of R̃, which is ill-conditioned when the level is
     //    close to the bound at ω = ∞): λ E (x, p, u) = P (x, p, u) with
@@ -159,20 +178,20 @@ pub fn crossings(sys: &StateSpace, mult: &Multiplier) -> Result<Option<Vec<f64>>
     })?;
     let (sa, sb) = (gev.S_a().column_vector(), gev.S_b().column_vector());
     let pfloor = 1e3 * f64::EPSILON * pscale;
-    for k in 0..dim {
-        let (al, be) = (
-            Complex::new(sa[k].re, sa[k].im),
-            Complex::new(sb[k].re, sb[k].im),
-        );
-        // Infinite eigenvalues: |α/β| beyond ‖P‖/(10³ ε).
-        if be.norm() * pscale <= 1e3 * f64::EPSILON * al.norm() || be.norm() == 0.0 {
-            continue;
-        }
-        let z = al / be;
-        if z.re.abs() <= TAU * z.norm() + pfloor && z.im >= -pfloor {
-            w.push(z.im.max(0.0));
-        }
-    }
+    let finite: Vec<Complex<f64>> = (0..dim)
+        .filter_map(|k| {
+            let (al, be) = (
+                Complex::new(sa[k].re, sa[k].im),
+                Complex::new(sb[k].re, sb[k].im),
+            );
+            // Infinite eigenvalues: |α/β| beyond ‖P‖/(10³ ε).
+            (be.norm() * pscale > 1e3 * f64::EPSILON * al.norm() && be.norm() > 0.0)
+                .then(|| al / be)
+        })
+        .collect();
+    w.extend(axis_candidates(&finite, pfloor, |z| {
+        negative_at(z.im.abs())
+    }));
     // 2. The Hamiltonian, when R̃ is invertible: the union of both candidate lists is kept.
     let Some(rinv) = rt.clone().try_inverse() else {
         w.sort_by(f64::total_cmp);
@@ -197,11 +216,7 @@ pub fn crossings(sys: &StateSpace, mult: &Multiplier) -> Result<Option<Vec<f64>>
     }
     let eigs = eigenvalues(&h, "the Hamiltonian of a frequency-domain inequality")?;
     let floor = 1e3 * f64::EPSILON * scale;
-    w.extend(
-        eigs.iter()
-            .filter(|z| z.re.abs() <= TAU * z.norm() + floor && z.im >= -floor)
-            .map(|z| z.im.max(0.0)),
-    );
+    w.extend(axis_candidates(&eigs, floor, |z| negative_at(z.im.abs())));
     // The eigenvalues of H are accurate to about ε‖H‖ in absolute terms, which is poor for
     // the small ones when the dynamics span many decades (‖H‖ ~ (fastest mode)²): also take
     // those of H⁻¹ (`1/λ`, accurate to about ε‖H⁻¹‖ for `1/λ`, i.e. relatively for small
@@ -212,15 +227,15 @@ pub fn crossings(sys: &StateSpace, mult: &Multiplier) -> Result<Option<Vec<f64>>
             if iscale.is_finite() {
                 let ieigs = eigenvalues(&hinv, "the inverse Hamiltonian")?;
                 let ifloor = 1e3 * f64::EPSILON * iscale;
-                w.extend(
-                    ieigs
-                        .iter()
-                        .filter(|z| z.norm() > 0.0)
-                        .filter(|z| z.re.abs() <= TAU * z.norm() + ifloor)
-                        .map(|z| (Complex::new(1.0, 0.0) / z).im)
-                        .filter(|&im| im >= -floor)
-                        .map(|im| im.max(0.0)),
-                );
+                let nonzero: Vec<Complex<f64>> =
+                    ieigs.iter().filter(|z| z.norm() > 0.0).copied().collect();
+                let unit = Complex::new(1.0, 0.0);
+                for i in axis_indices(&nonzero, ifloor, |z| negative_at((unit / z).im.abs())) {
+                    let im = (unit / nonzero[i]).im;
+                    if im >= -floor {
+                        w.push(im.max(0.0));
+                    }
+                }
             } else {
                 w.push(0.0);
             }
@@ -229,6 +244,52 @@ pub fn crossings(sys: &StateSpace, mult: &Multiplier) -> Result<Option<Vec<f64>>
     }
     w.sort_by(f64::total_cmp);
     Ok(Some(w))
+}
+
+/// The eigenvalues of a Hamiltonian spectrum (symmetric about the imaginary axis: `λ` and
+/// `−λ̄`) that may be imaginary: those within `TAU |λ| + floor` of the axis, except a `λ`
+/// clearly off it (beyond `floor`) whose mirror `−λ̄` is another eigenvalue, nearer to it
+/// than a quarter of the distance `2|Re λ|` from `λ` to the mirror, and at whose frequency
+/// `negative_at(λ)` confirms `Φ < 0`. An imaginary eigenvalue that rounding pushed off the
+/// axis has no such partner (its mirror is itself); a genuine off-axis pair has one, however
+/// close to the axis (a lightly damped mode of the system gives such a pair, whose damping
+/// can be far below `TAU`). Two close crossings whose computed eigenvalues rounding spread
+/// into a mirror-like pair enclose a band where `Φ` is not negative: the check at the
+/// pair's frequency keeps them. Indices into `eigs`.
+fn axis_indices<F>(eigs: &[Complex<f64>], floor: f64, negative_at: F) -> Vec<usize>
+where
+    F: Fn(Complex<f64>) -> bool,
+{
+    (0..eigs.len())
+        .filter(|&i| {
+            let z = eigs[i];
+            if z.re.abs() > TAU * z.norm() + floor {
+                return false;
+            }
+            if z.re.abs() <= floor {
+                return true;
+            }
+            let mirror = -z.conj();
+            let paired = eigs
+                .iter()
+                .enumerate()
+                .any(|(j, &u)| j != i && (u - mirror).norm() < 0.5 * z.re.abs());
+            !(paired && negative_at(z))
+        })
+        .collect()
+}
+
+/// The candidate crossing frequencies `|Im λ|` (`Im λ ≥ −floor`) of [`axis_indices`].
+fn axis_candidates<F>(eigs: &[Complex<f64>], floor: f64, negative_at: F) -> Vec<f64>
+where
+    F: Fn(Complex<f64>) -> bool,
+{
+    axis_indices(eigs, floor, negative_at)
+        .into_iter()
+        .map(|i| eigs[i].im)
+        .filter(|&im| im >= -floor)
+        .map(|im| im.max(0.0))
+        .collect()
 }
 
 /// The per-frequency optimisations of the sweep stop once the bound is this factor below
@@ -719,4 +780,36 @@ fn spot_check<P: BoundProblem>(
         }
     }
     Ok((new_lo, new_hi))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn c(re: f64, im: f64) -> Complex<f64> {
+        Complex::new(re, im)
+    }
+
+    #[test]
+    fn a_lightly_damped_mirrored_pair_is_no_crossing_but_a_lone_near_axis_eigenvalue_is() {
+        // A mode of ζ = 0.005 at 0.27 rad/s and its Hamiltonian mirror: off the axis,
+        // however far below TAU its damping is.
+        let (s, w) = (0.005 * 0.27, 0.27);
+        let pair = [c(-s, w), c(s, w), c(-3.0, 1.0), c(3.0, 1.0)];
+        assert!(axis_candidates(&pair, 1e-12, |_| true).is_empty());
+        // The same pair where Φ is not negative at its frequency (two close crossings
+        // spread by rounding): kept.
+        assert_eq!(axis_candidates(&pair, 1e-12, |z| z.im != w).len(), 2);
+        // An imaginary eigenvalue that rounding pushed off the axis has no partner.
+        let lone = [c(1e-6, 2.0), c(-3.0, 1.0), c(3.0, 1.0)];
+        assert_eq!(axis_candidates(&lone, 1e-12, |_| true), vec![2.0]);
+        // Exactly on the axis (within the floor), even next to its mirror image.
+        let on = [c(1e-14, 0.5), c(-1e-14, 0.5)];
+        assert_eq!(axis_candidates(&on, 1e-12, |_| true), vec![0.5, 0.5]);
+        // A double imaginary eigenvalue split along the axis by rounding: both kept.
+        let split = [c(2e-7, 1.0), c(-2e-7, 1.0 + 1e-6)];
+        assert_eq!(axis_candidates(&split, 1e-12, |_| true).len(), 2);
+        // Beyond TAU: no candidate, paired or not.
+        assert!(axis_candidates(&[c(0.1, 1.0)], 1e-12, |_| true).is_empty());
+    }
 }
