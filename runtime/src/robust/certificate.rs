@@ -16,7 +16,10 @@
 //! eigenvalues `jω` of `H`. If `Φ(ω₀) < 0`, then `Φ < 0` on the whole open interval between
 //! the nearest such frequencies below and above `ω₀` (an eigenvalue of `Φ` cannot change
 //! sign without `Φ` being singular). The imaginary-axis test is generous (`|Re λ| ≤ τ|λ| +
-//! 10³ ε ‖H‖_F`): a false crossing only shortens an interval.
+//! 10³ ε ‖H‖_F`): a false crossing only shortens an interval. It spares only the
+//! eigenvalues whose mirror `−λ̄` in the Hamiltonian's symmetric spectrum is another
+//! eigenvalue, at frequencies where `Φ < 0` is checked directly: the pairs of a lightly
+//! damped mode, which would otherwise cut every interval at the mode.
 //!
 //! [`certify`] sweeps a frontier from `ω = 0` to `∞`: at a frequency at or just beyond the
 //! frontier it optimises the scalings of the problem, raises the level if the bound there
@@ -296,9 +299,8 @@ where
 /// the level.
 const SWEEP_SLACK: f64 = 1.1;
 
-/// A capped sweep leaves a gap where the bound exceeds the cap divided by this: the
-/// frequencies it covers keep some slack below the level (a nearly tangent multiplier
-/// certifies only a sliver around its frequency).
+/// A capped sweep leaves a gap where the bound exceeds the cap divided by this, so that the
+/// level of the frequencies it covers stays under the cap.
 const CAP_SLACK: f64 = 1.02;
 
 /// A bound problem to certify over frequency.
@@ -438,10 +440,10 @@ pub(crate) fn peak_grid(sys: &StateSpace) -> Result<Vec<f64>, RobustError> {
 /// the relative excess of the certified level over the largest per-frequency bound found.
 /// `known_lower` is a value the bound cannot beat (an attained gain; `0` if none is known):
 /// the per-frequency optimisations stop once they are below it, since no level under
-/// `known_lower · (1 + margin)` could be certified anyway. With a finite cap, the level is
-/// the cap's (times `1 + margin`), and a frequency whose bound exceeds the cap (divided by
-/// [`CAP_SLACK`]) starts a [`Gap`], which ends at the first frequency of a geometric scan
-/// (steps from 0.1 % growing to 10 %) whose bound is back under it.
+/// `known_lower · (1 + margin)` could be certified anyway. With a finite cap, a frequency
+/// whose bound exceeds the cap (divided by [`CAP_SLACK`]) starts a [`Gap`], which ends at
+/// the first frequency of a geometric scan (steps from 0.1 % growing to 10 %) whose bound is
+/// back under it; the level is that of the covered frequencies.
 pub(crate) fn certify<P: BoundProblem>(
     problem: &P,
     margin: f64,
@@ -500,7 +502,6 @@ pub(crate) fn certify<P: BoundProblem>(
         && grid[kmax + 1].is_finite()
         && grid[kmax - 1] > 0.0
         && peak > grid_target
-        && !capped
     {
         let warm = values[kmax].as_ref().map(|b| b.theta.clone());
         let eval = |lw: f64| -> Result<f64, RobustError> {
@@ -528,7 +529,8 @@ pub(crate) fn certify<P: BoundProblem>(
             }
         }
         for (x, f) in [(x1, f1), (x2, f2)] {
-            if f > peak {
+            // Under a cap, a value above it belongs to a gap, not to the level.
+            if f > peak && !(capped && f > sweep.cap / CAP_SLACK) {
                 peak = f;
                 peak_omega = x.exp();
             }
@@ -538,12 +540,7 @@ pub(crate) fn certify<P: BoundProblem>(
         }
     }
     let floor = 1e-12;
-    // Under a cap the level is the cap's: the frequencies left covered have slack.
-    let mut level = if capped {
-        sweep.cap * (1.0 + margin)
-    } else {
-        (peak.max(known_lower) * (1.0 + margin)).max(floor)
-    };
+    let mut level = (peak.max(known_lower) * (1.0 + margin)).max(floor);
     // 2. The sweep.
     let mut intervals = Vec::new();
     let mut gaps = Vec::new();
