@@ -303,6 +303,11 @@ const SWEEP_SLACK: f64 = 1.1;
 /// level of the frequencies it covers stays under the cap.
 const CAP_SLACK: f64 = 1.02;
 
+/// Under a cap, a bound known to exceed the gap threshold (`cap / CAP_SLACK`) by this factor
+/// is not refined further (its frequency belongs to a gap whatever the refinement): a large
+/// problem's full scalings are skipped after a diagonal pass that far above.
+const ABANDON_FACTOR: f64 = 1.25;
+
 /// A bound problem to certify over frequency.
 pub(crate) trait BoundProblem: Sync {
     /// The (equilibrated) system whose inequality is certified.
@@ -319,12 +324,15 @@ pub(crate) trait BoundProblem: Sync {
         }
     }
     /// The optimised bound at one response value, from warm scalings; `None` if infinite.
-    /// The optimiser may stop once the bound is at most `target` (`0`: minimise fully).
+    /// The optimiser may stop once the bound is at most `target` (`0`: minimise fully), and
+    /// may return a looser bound once it knows the bound exceeds `abandon` (`∞`: never; see
+    /// [`super::scalings::ScalingPlan::bound`]).
     fn bound(
         &self,
         m: &CMat,
         warm: Option<&[f64]>,
         target: f64,
+        abandon: f64,
     ) -> Result<Option<super::scalings::FrequencyBound>, RobustError>;
     /// The multiplier of scalings θ at a level.
     fn multiplier(&self, theta: &[f64], level: f64) -> Multiplier;
@@ -456,6 +464,7 @@ pub(crate) fn certify<P: BoundProblem>(
     let over = |b: &Option<super::scalings::FrequencyBound>| {
         b.as_ref().is_none_or(|b| b.value > sweep.cap / CAP_SLACK)
     };
+    let abandon = sweep.cap / CAP_SLACK * ABANDON_FACTOR;
     let known_lower = if known_lower.is_finite() {
         known_lower.max(0.0)
     } else {
@@ -475,7 +484,7 @@ pub(crate) fn certify<P: BoundProblem>(
     let grid_target = known_lower * (1.0 + 0.5 * margin);
     let values: Vec<Option<super::scalings::FrequencyBound>> = grid
         .par_iter()
-        .map(|&w| problem.bound(&problem.response(w)?, None, grid_target))
+        .map(|&w| problem.bound(&problem.response(w)?, None, grid_target, abandon))
         .collect::<Result<_, _>>()?;
     if !capped && let Some(k) = values.iter().position(Option::is_none) {
         return Ok(Certificate::infinite(grid[k]));
@@ -506,7 +515,12 @@ pub(crate) fn certify<P: BoundProblem>(
         let warm = values[kmax].as_ref().map(|b| b.theta.clone());
         let eval = |lw: f64| -> Result<f64, RobustError> {
             // Only values above the known lower bound matter.
-            let b = problem.bound(&problem.response(lw.exp())?, warm.as_deref(), grid_target)?;
+            let b = problem.bound(
+                &problem.response(lw.exp())?,
+                warm.as_deref(),
+                grid_target,
+                abandon,
+            )?;
             Ok(b.map_or(f64::INFINITY, |b| b.value))
         };
         let (mut a, mut b) = (grid[kmax - 1].ln(), grid[kmax + 1].ln());
@@ -561,7 +575,7 @@ pub(crate) fn certify<P: BoundProblem>(
         // A bound well below the level will do (the interval it certifies grows with the
         // slack; near the peak the optimisation runs to its end).
         let target = level / SWEEP_SLACK;
-        let first = problem.bound(&m, warm.as_deref(), target)?;
+        let first = problem.bound(&m, warm.as_deref(), target, abandon)?;
         if capped && over(&first) {
             // A gap from the frontier to where the bound is back under the cap.
             let (gap, resume) = scan_gap(problem, front, w0, first, sweep, grid_top, target)?;
@@ -581,7 +595,7 @@ pub(crate) fn certify<P: BoundProblem>(
         };
         if warm.is_some() && b.value * (1.0 + 0.25 * margin) >= level {
             // A warm start can stall at a poor point: retry from the neutral scalings.
-            if let Some(c) = problem.bound(&m, None, target)?
+            if let Some(c) = problem.bound(&m, None, target, abandon)?
                 && c.value < b.value
             {
                 b = c;
@@ -717,6 +731,7 @@ fn scan_gap<P: BoundProblem>(
             &problem.response(w)?,
             warm.as_deref(),
             target.min(sweep.cap),
+            sweep.cap / CAP_SLACK * ABANDON_FACTOR,
         )?;
         let v = value(&b);
         if let Some(b) = b.as_ref().filter(|_| v <= sweep.cap / CAP_SLACK) {

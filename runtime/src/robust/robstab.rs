@@ -104,9 +104,11 @@ impl BoundProblem for RsProblem {
         m: &CMat,
         warm: Option<&[f64]>,
         target: f64,
+        abandon: f64,
     ) -> Result<Option<FrequencyBound>, RobustError> {
-        self.plan
-            .bound(warm, target, |b, w, t| rs_mu_upper(b, m, w, t).map(Some))
+        self.plan.bound(warm, target, abandon, |b, w, t| {
+            rs_mu_upper(b, m, w, t).map(Some)
+        })
     }
     fn multiplier(&self, theta: &[f64], level: f64) -> Multiplier {
         self.plan.blocks_of(theta).rs_multiplier(theta, level)

@@ -109,12 +109,17 @@ impl ScalingPlan {
     }
 
     /// The bound `bound(blocks, warm, target)` of the plan: with a diagonal pass, the full
-    /// scalings run (from the diagonal result) only when that pass is infinite or above
-    /// `target` (or when `target` is 0: minimise fully), and the better bound is kept.
+    /// scalings run (from the diagonal result, or from a warm start of the full layout) only
+    /// when that pass is infinite or above `target` (or when `target` is 0: minimise fully),
+    /// and the better bound is kept. `abandon` (`∞`: never) is a value beyond which a bound
+    /// is of no use to the caller: a diagonal pass above it (or infinite) is returned as it
+    /// stands, without the full pass; a full-layout warm start then waits for the diagonal
+    /// pass, which starts cold.
     pub(crate) fn bound<F>(
         &self,
         warm: Option<&[f64]>,
         target: f64,
+        abandon: f64,
         bound: F,
     ) -> Result<Option<FrequencyBound>, RobustError>
     where
@@ -123,19 +128,23 @@ impl ScalingPlan {
         let Some(diag) = &self.diagonal else {
             return bound(&self.full, warm, target);
         };
-        if let Some(w) = warm
-            && w.len() == self.full.nparams()
-        {
-            return bound(&self.full, Some(w), target);
+        let full_warm = warm.filter(|w| w.len() == self.full.nparams());
+        if full_warm.is_some() && abandon.is_infinite() {
+            return bound(&self.full, full_warm, target);
         }
-        let first = bound(diag, warm, target)?;
+        let first = bound(diag, warm.filter(|w| w.len() == diag.nparams()), target)?;
         if let Some(b) = &first
-            && target > 0.0
-            && b.value <= target
+            && ((target > 0.0 && b.value <= target) || b.value > abandon)
         {
             return Ok(first);
         }
-        let start = first.as_ref().map(|b| self.full.embed_diagonal(&b.theta));
+        if first.is_none() && abandon.is_finite() {
+            return Ok(None);
+        }
+        let start = match full_warm {
+            Some(w) => Some(w.to_vec()),
+            None => first.as_ref().map(|b| self.full.embed_diagonal(&b.theta)),
+        };
         let second = bound(&self.full, start.as_deref(), target)?;
         Ok(match (first, second) {
             (Some(a), Some(b)) => Some(if b.value <= a.value { b } else { a }),
@@ -858,18 +867,38 @@ mod tests {
             diagonal: Some(diag.clone()),
         };
         let kept = two
-            .bound(None, bd * 1.01, |b, w, t| {
+            .bound(None, bd * 1.01, f64::INFINITY, |b, w, t| {
                 rs_mu_upper(b, &n, w, t).map(Some)
             })
             .unwrap()
             .unwrap();
         assert_eq!(kept.theta.len(), 10);
         let refined = two
-            .bound(None, 0.0, |b, w, t| rs_mu_upper(b, &n, w, t).map(Some))
+            .bound(None, 0.0, f64::INFINITY, |b, w, t| {
+                rs_mu_upper(b, &n, w, t).map(Some)
+            })
             .unwrap()
             .unwrap();
         assert_eq!(refined.theta.len(), full.nparams());
         assert!(refined.value <= bd + 1e-9 && refined.value >= 0.8 - 1e-6);
+        // A diagonal pass above the abandon level is returned without the full pass, even
+        // from a full-layout warm start; below it, the full pass runs from that start.
+        let abandoned = two
+            .bound(Some(&refined.theta), 0.0, 0.5 * bd, |b, w, t| {
+                rs_mu_upper(b, &n, w, t).map(Some)
+            })
+            .unwrap()
+            .unwrap();
+        assert_eq!(abandoned.theta.len(), 10);
+        assert!((abandoned.value - bd).abs() <= 1e-6 * bd);
+        let resumed = two
+            .bound(Some(&refined.theta), 0.0, 2.0 * bd, |b, w, t| {
+                rs_mu_upper(b, &n, w, t).map(Some)
+            })
+            .unwrap()
+            .unwrap();
+        assert_eq!(resumed.theta.len(), full.nparams());
+        assert!(resumed.value <= refined.value * (1.0 + 1e-6));
     }
 
     #[test]
@@ -899,7 +928,9 @@ mod tests {
             .unwrap()
             .value;
         let b = plan
-            .bound(None, 0.0, |b, w, t| rs_mu_upper(b, &n, w, t).map(Some))
+            .bound(None, 0.0, f64::INFINITY, |b, w, t| {
+                rs_mu_upper(b, &n, w, t).map(Some)
+            })
             .unwrap()
             .unwrap();
         assert_eq!(b.theta.len(), full.nparams());

@@ -133,9 +133,10 @@ impl BoundProblem for WcProblem {
         m: &CMat,
         warm: Option<&[f64]>,
         target: f64,
+        abandon: f64,
     ) -> Result<Option<FrequencyBound>, RobustError> {
         self.plan
-            .bound(warm, target, |b, w, t| wc_gain_upper(b, m, w, t))
+            .bound(warm, target, abandon, |b, w, t| wc_gain_upper(b, m, w, t))
     }
     fn multiplier(&self, theta: &[f64], level: f64) -> Multiplier {
         self.plan
@@ -341,7 +342,7 @@ pub fn worst_case_gain(
             },
             |sub, omega| {
                 let problem = WcProblem::new(sub, opts.scalings)?;
-                let b = problem.bound(&problem.response(omega)?, None, 0.0)?;
+                let b = problem.bound(&problem.response(omega)?, None, 0.0, f64::INFINITY)?;
                 Ok(b.map_or(f64::INFINITY, |b| b.value))
             },
         )?;
