@@ -12,8 +12,9 @@
 //! - [`robstab`]: the robust stability margin `k_max`, lower bound by certified mixed-μ, upper
 //!   bound by a destabilising parameter point verified by the closed-loop poles;
 //! - the building blocks: [`scalings`] (D,G scalings and the per-frequency bound
-//!   optimisers), [`certificate`] (the frequency-interval certificate: imaginary-axis
-//!   eigenvalues of a Hamiltonian), and the typed [`RobustError`].
+//!   optimisers), [`kyp`] (a constant multiplier and the imaginary-axis eigenvalues of its
+//!   Hamiltonian), [`certificate`] (the frequency-interval certificate and its sweep), and
+//!   the typed [`RobustError`].
 //!
 //! Conventions (all submodules):
 //! - Frequencies in rad/s, `ω ∈ [0, ∞]`; `M(jω)` is partitioned with the `q = Σ r_i` Δ
@@ -33,6 +34,7 @@ pub mod channels;
 mod descent;
 pub mod error;
 pub mod gradient;
+pub mod kyp;
 pub mod montecarlo;
 pub mod robstab;
 pub mod scalings;

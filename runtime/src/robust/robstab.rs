@@ -19,7 +19,8 @@
 use rayon::prelude::*;
 
 use super::RobustError;
-use super::certificate::{BoundProblem, Certificate, Multiplier, Sweep, certify};
+use super::certificate::{BoundProblem, Certificate, Sweep, certify};
+use super::kyp::Multiplier;
 use super::montecarlo::sample_delta;
 use super::scalings::{FrequencyBound, RealBlocks, ScalingPlan, ScalingStructure, rs_mu_upper};
 use super::small::CMat;

@@ -34,8 +34,8 @@
 use nalgebra::Complex;
 
 use super::RobustError;
-use super::certificate::Multiplier;
 use super::descent;
+use super::kyp::Multiplier;
 use super::small::{CMat, CVec, J, cholesky, cholesky_solve, mul, top_eigen};
 use crate::LtiError;
 

@@ -14,8 +14,9 @@
 use rayon::prelude::*;
 
 use super::RobustError;
-use super::certificate::{BoundProblem, Certificate, Multiplier, Sweep, certify};
+use super::certificate::{BoundProblem, Certificate, Sweep, certify};
 use super::gradient::DeltaGain;
+use super::kyp::Multiplier;
 use super::montecarlo::sample_delta;
 use super::scalings::{FrequencyBound, RealBlocks, ScalingPlan, ScalingStructure, wc_gain_upper};
 use super::small::CMat;
