@@ -5,7 +5,7 @@
 //! nearest frequencies below and above `ω₀` where [`super::kyp::crossings`] says it may be
 //! singular.
 //!
-//! [`certify`] sweeps a frontier from `ω = 0` to `∞`: at a frequency at or just beyond the
+//! `certify` sweeps a frontier from `ω = 0` to `∞`: at a frequency at or just beyond the
 //! frontier it optimises the scalings of the problem, raises the level if the bound there
 //! exceeds it, checks `Φ(ω₀) < 0` by a Cholesky factorisation, and advances the frontier to
 //! the end of the certified interval. The certified quadratic forms only decrease when the

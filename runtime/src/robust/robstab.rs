@@ -3,7 +3,7 @@
 //!
 //! - **Lower bound** `1/β`: `β` a mixed-μ upper bound of `M₁₁` (D,G scalings of
 //!   [`super::scalings::rs_mu_upper`]) certified over `[0, ∞]` by
-//!   [`super::certificate::certify`] (nominal stability plus the certificate exclude any
+//!   the sweep of [`super::certificate`] (nominal stability plus the certificate exclude any
 //!   pole crossing the imaginary axis, at infinity included, as δ grows from 0 inside the
 //!   box).
 //! - **Upper bound**: a destabilising δ (a real-μ lower bound). Along a direction `v`

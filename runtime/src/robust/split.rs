@@ -85,7 +85,7 @@ impl Band {
     }
 }
 
-/// The outcome of [`split_bound`].
+/// The outcome of the branch and bound (`split_bound`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SplitBound {
     /// The certified bound over the whole box and all frequencies: the largest of the whole

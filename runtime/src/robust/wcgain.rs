@@ -7,7 +7,7 @@
 //!   against an active bound removed, Armijo backtracking, so non-differentiable points only
 //!   shorten steps). If some δ of the box destabilises `F_u`, the worst-case gain is `+∞`.
 //! - **Upper bound**: the skewed mixed-μ bound of [`super::scalings::wc_gain_upper`]
-//!   certified over `[0, ∞]` by [`super::certificate::certify`]: a level `γ` and D,G
+//!   certified over `[0, ∞]` by the sweep of [`super::certificate`]: a level `γ` and D,G
 //!   scalings on frequency intervals with `[M; I]ᴴ Π [M; I] < 0` on each, which proves
 //!   robust stability on the box and `‖F_u‖∞ < γ` for every δ in it.
 

@@ -2,7 +2,7 @@
 //!
 //! This module owns the path from a continuous-time [`crate::StateSpace`] to a time
 //! series, in four concepts:
-//! - [`expm`]: the matrix exponential (scaling and squaring, Padé 13);
+//! - [`mod@expm`]: the matrix exponential (scaling and squaring, Padé 13);
 //! - [`discretize`]: zero-order hold and the exact sampling of continuous white noise
 //!   (Van Loan), with the PSD convention used throughout (two-sided, rad/s:
 //!   `var(G w) = W ‖G‖₂²`);
