@@ -100,6 +100,16 @@ impl Sweep {
         to: f64::INFINITY,
         cap: f64::INFINITY,
     };
+
+    /// The bound above which a frequency belongs to a gap (`∞` without a cap).
+    fn threshold(&self) -> f64 {
+        self.cap / CAP_SLACK
+    }
+
+    /// The bound beyond which refining a per-frequency bound is of no use.
+    fn abandon(&self) -> f64 {
+        self.threshold() * ABANDON_FACTOR
+    }
 }
 
 /// A frequency band a capped [`Sweep`] left uncovered: the per-frequency bound exceeds the
@@ -189,9 +199,9 @@ pub(crate) fn certify<P: BoundProblem>(
     let sys = problem.system();
     let capped = sweep.cap.is_finite();
     let over = |b: &Option<super::scalings::FrequencyBound>| {
-        b.as_ref().is_none_or(|b| b.value > sweep.cap / CAP_SLACK)
+        b.as_ref().is_none_or(|b| b.value > sweep.threshold())
     };
-    let abandon = sweep.cap / CAP_SLACK * ABANDON_FACTOR;
+    let abandon = sweep.abandon();
     let known_lower = if known_lower.is_finite() {
         known_lower.max(0.0)
     } else {
@@ -201,13 +211,9 @@ pub(crate) fn certify<P: BoundProblem>(
     let mut grid = peak_grid(sys)?;
     let grid_top = grid.last().copied().unwrap_or(0.0);
     grid.retain(|&w| w >= sweep.from && w <= sweep.to);
-    grid.push(sweep.from);
-    if sweep.to.is_finite() {
-        grid.push(sweep.to);
-    }
+    grid.extend([sweep.from, sweep.to]);
     grid.sort_by(f64::total_cmp);
     grid.dedup();
-    grid.push(sweep.to);
     let grid_target = known_lower * (1.0 + 0.5 * margin);
     let values: Vec<Option<super::scalings::FrequencyBound>> = grid
         .par_iter()
@@ -271,7 +277,7 @@ pub(crate) fn certify<P: BoundProblem>(
         }
         for (x, f) in [(x1, f1), (x2, f2)] {
             // Under a cap, a value above it belongs to a gap, not to the level.
-            if f > peak && !(capped && f > sweep.cap / CAP_SLACK) {
+            if f > peak && !(capped && f > sweep.threshold()) {
                 peak = f;
                 peak_omega = x.exp();
             }
@@ -458,10 +464,10 @@ fn scan_gap<P: BoundProblem>(
             &problem.response(w)?,
             warm.as_deref(),
             target.min(sweep.cap),
-            sweep.cap / CAP_SLACK * ABANDON_FACTOR,
+            sweep.abandon(),
         )?;
         let v = value(&b);
-        if let Some(b) = b.as_ref().filter(|_| v <= sweep.cap / CAP_SLACK) {
+        if let Some(b) = b.as_ref().filter(|_| v <= sweep.threshold()) {
             let gap = Gap {
                 lo: front,
                 hi: w,
