@@ -24,8 +24,8 @@
 //!   of the two forms agrees to about `κ₂(V) ε` relative. Over a run, rounding accumulates
 //!   in either form as in any recursion, most in the slow modes (a mode with `|λ|` near 1
 //!   sums about `1/(1 − |λ|)` steps of it): the FIREBall closed loop at 200 Hz
-//!   (`κ₂(V) = 3.5e3`, slowest `|λ| = 1 − 5e-6`) agrees to 2e-8 of its largest output over
-//!   600 s and to 5e-11 on its RPE. A defective or nearly defective `A_d` (a
+//!   (`κ₂(V) = 8.4e3`, slowest `|λ| = 1 − 5e-6`) agrees to 7e-7 of its largest output over
+//!   600 s and to 3e-12 on its RPE. A defective or nearly defective `A_d` (a
 //!   Jordan block, close eigenvalues with nearly parallel eigenvectors) has a large `κ₂(V)`
 //!   and is stepped in the dense form.
 //! - *dense*: two contiguous row-major buffers, `[A_d | B_d]` (`n × (n + m)`) and
