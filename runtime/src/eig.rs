@@ -74,10 +74,57 @@ fn real_evd(a: MatRef<'_, f64>, vectors: bool, context: &str) -> Result<Option<R
 
 /// Eigenvalues of a real square matrix, in the order of its real Schur form (complex
 /// pairs are exact conjugates). `context` names the matrix in the error.
+///
+/// `A` is first balanced by a diagonal similarity of powers of two (exact; LAPACK `dgebal`'s
+/// scaling, which `dgeev` and MATLAB's `eig` apply by default): a realisation whose states
+/// differ in scale by decades has eigenvalues far more sensitive to rounding than the
+/// balanced one (a closed loop with 1e11 next to 1e-6 put a pole at 575 rad/s in the wrong
+/// half-plane by 0.3 without it).
 pub fn real_eigenvalues(a: MatRef<'_, f64>, context: &str) -> Result<Vec<c64>, LtiError> {
-    Ok(real_evd(a, false, context)?
+    let a = balanced(a);
+    Ok(real_evd(a.as_ref(), false, context)?
         .map(|(re, im, _)| re.iter().zip(&im).map(|(&r, &i)| c64::new(r, i)).collect())
         .unwrap_or_default())
+}
+
+/// `T⁻¹ A T` for the diagonal `T` of powers of two that makes each row's off-diagonal
+/// 1-norm close to its column's (Osborne's iteration as in LAPACK `dgebal`, without the
+/// permutations): same eigenvalues, exactly.
+fn balanced(a: MatRef<'_, f64>) -> Mat<f64> {
+    let n = a.nrows();
+    let mut b = a.to_owned();
+    for _ in 0..100 {
+        let mut changed = false;
+        for i in 0..n {
+            let (mut row, mut col) = (0.0_f64, 0.0_f64);
+            for j in 0..n {
+                if j != i {
+                    row += b[(i, j)].abs();
+                    col += b[(j, i)].abs();
+                }
+            }
+            if row == 0.0 || col == 0.0 || !(row.is_finite() && col.is_finite()) {
+                continue;
+            }
+            // Scaling state i by f multiplies column i by f and divides row i by f.
+            let k = (0.5 * (row / col).log2()).round();
+            if k == 0.0 {
+                continue;
+            }
+            let f = 2.0_f64.powi(k as i32);
+            if col * f + row / f < 0.95 * (col + row) {
+                for j in 0..n {
+                    b[(j, i)] *= f;
+                    b[(i, j)] /= f;
+                }
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    b
 }
 
 /// Eigenvalues and right eigenvectors of a real square matrix: `(λ, V)` with
@@ -177,6 +224,44 @@ mod tests {
         ec.sort_by(|x, y| x.re.total_cmp(&y.re));
         assert!((ec[0] - c64::new(-2.0, 0.5)).norm() < 1e-12);
         assert!((ec[1] - c64::new(1.0, 1.0)).norm() < 1e-12);
+    }
+
+    /// The companion matrix of `Π (s − λ_k)`, its states scaled by powers of two from
+    /// `2^-40` to `2^40` (an exact similarity): balancing recovers the eigenvalues to the
+    /// accuracy of the unscaled matrix.
+    #[test]
+    fn badly_scaled_matrix_is_balanced_first() {
+        let lam = [-1.0, -2.0, -3.0, -4.0, -5.0, -6.0];
+        let n = lam.len();
+        // Monic polynomial coefficients, descending.
+        let mut p = vec![1.0];
+        for &l in &lam {
+            let mut q = vec![0.0; p.len() + 1];
+            for (i, &c) in p.iter().enumerate() {
+                q[i] += c;
+                q[i + 1] -= c * l;
+            }
+            p = q;
+        }
+        let companion = Mat::from_fn(n, n, |i, j| {
+            if i == 0 {
+                -p[j + 1]
+            } else if j + 1 == i {
+                1.0
+            } else {
+                0.0
+            }
+        });
+        let t: Vec<f64> = (0..n).map(|i| 2f64.powi(16 * i as i32 - 40)).collect();
+        let scaled = Mat::from_fn(n, n, |i, j| companion[(i, j)] * t[j] / t[i]);
+        let mut want = real_eigenvalues(companion.as_ref(), "companion").unwrap();
+        let mut got = real_eigenvalues(scaled.as_ref(), "scaled").unwrap();
+        let key = |z: &c64| z.re;
+        want.sort_by(|a, b| key(a).total_cmp(&key(b)));
+        got.sort_by(|a, b| key(a).total_cmp(&key(b)));
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g - w).norm() <= 1e-9 * w.norm(), "{g} vs {w}");
+        }
     }
 
     #[test]

@@ -191,6 +191,79 @@ impl RealBlocks {
         out
     }
 
+    /// A start for the optimiser: the diagonal `L = diag(d)` (Ĝ = 0) that balances the
+    /// moduli of `N` (Osborne's iteration on `|N|` with the diagonal left out, as LAPACK's
+    /// `gebal` does for a matrix, to make the off-diagonal row and column norms of
+    /// `diag(d) |N| diag(d)⁻¹` equal; a channel coupled one way only is brought to the
+    /// typical norm of the others), `θ = ln d` normalised to `θ₀ = 0`. `D = I` is a poor
+    /// start when the channels differ in scale by decades (an LFR with a `1e10` entry next to
+    /// `0.1`): the bound `σ_max(diag(d) N diag(d)⁻¹)` there is set by the scale, not by μ.
+    pub(crate) fn balanced_start(&self, n: &CMat) -> Vec<f64> {
+        let q = self.q;
+        let a: Vec<Vec<f64>> = (0..q)
+            .map(|i| {
+                (0..q)
+                    .map(|j| if i == j { 0.0 } else { n[(i, j)].norm() })
+                    .collect()
+            })
+            .collect();
+        let mut d = vec![1.0_f64; q];
+        let norms = |d: &[f64], i: usize| {
+            let row: f64 = (0..q).map(|j| a[i][j] / d[j]).sum::<f64>() * d[i];
+            let col: f64 = (0..q).map(|j| a[j][i] * d[j]).sum::<f64>() / d[i];
+            (row, col)
+        };
+        for _ in 0..100 {
+            // The balanced norm of the channels coupled both ways: the scale to which a
+            // channel coupled one way only (a zero row or column) is brought.
+            let coupled: Vec<f64> = (0..q)
+                .map(|i| norms(&d, i))
+                .filter(|&(r, c)| r > 0.0 && c > 0.0 && r.is_finite() && c.is_finite())
+                .map(|(r, c)| (r * c).sqrt())
+                .collect();
+            let typical = if coupled.is_empty() {
+                1.0
+            } else {
+                coupled.iter().sum::<f64>() / coupled.len() as f64
+            };
+            let mut changed = false;
+            for i in 0..q {
+                let (row, col) = norms(&d, i);
+                if !row.is_finite() || !col.is_finite() || (row == 0.0 && col == 0.0) {
+                    continue;
+                }
+                // Scaling d_i by f multiplies the row by f and divides the column by f.
+                let f = if row == 0.0 {
+                    col / typical
+                } else if col == 0.0 {
+                    typical / row
+                } else {
+                    (col / row).sqrt()
+                };
+                let limit = LOG_LIMIT_START.exp();
+                let next = (d[i] * f).clamp(1.0 / limit, limit);
+                if (next / d[i] - 1.0).abs() > 1e-3 {
+                    d[i] = next;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        let t0 = d[0].ln();
+        let mut out = vec![0.0; self.nparams()];
+        let mut idx = 0;
+        for &(o, r) in &self.blocks {
+            for k in 0..r {
+                out[idx + k] =
+                    (d[o + k].ln() - t0).clamp(-2.0 * LOG_LIMIT_START, 2.0 * LOG_LIMIT_START);
+            }
+            idx += 2 * r * r;
+        }
+        out
+    }
+
     /// Number of Δ channels `q`.
     pub fn q(&self) -> usize {
         self.q
@@ -589,6 +662,9 @@ pub struct FrequencyBound {
 /// Iterations of the scaling optimiser from a cold start (a warm start uses half).
 const MAX_ITER: usize = 300;
 
+/// Half the range of the balanced start's `|ln d|` (the optimiser's range is 30).
+const LOG_LIMIT_START: f64 = 14.0;
+
 /// The mixed-μ upper bound `β ≥ μ_Δ(N)` at one frequency, minimised over the D,G scalings
 /// from `warm` (or `D = I`, `G = 0`). The optimiser stops as soon as the bound is at most
 /// `target` (`0`: minimise fully): a certificate at a known level needs no better.
@@ -605,7 +681,18 @@ pub fn rs_mu_upper(
             theta: Vec::new(),
         });
     }
-    let x0 = warm.map_or_else(|| vec![0.0; np], <[f64]>::to_vec);
+    // The warm start (the previous frequency's scalings) when it is at least as good as
+    // the balanced one.
+    let balanced = blocks.balanced_start(n);
+    let value = |th: &[f64]| -> Result<f64, RobustError> {
+        Ok(blocks
+            .rs_objective(n, th)?
+            .map_or(f64::INFINITY, |(v, _)| v))
+    };
+    let x0 = match warm {
+        Some(w) if value(w)? <= value(&balanced)? => w.to_vec(),
+        _ => balanced,
+    };
     // (D, G) is defined up to a positive factor: fix the first log-diagonal entry.
     let mut free = vec![true; np];
     free[0] = false;
@@ -899,6 +986,37 @@ mod tests {
             .unwrap();
         assert_eq!(resumed.theta.len(), full.nparams());
         assert!(resumed.value <= refined.value * (1.0 + 1e-6));
+    }
+
+    /// The bound is invariant under a diagonal similarity of the channels (it commutes with
+    /// Δ), so it must not depend on their scale: channels scaled by 1e6 … 1e-4 give the bound
+    /// of the unscaled matrix (from `D = I` the optimiser stopped at 4e9 here), and a channel
+    /// that only feeds the others (a zero column, its row times 1e6) does not inflate it (the
+    /// two-mass LFR at s = ∞ has one with a row of 1e10, which gave 6.8e6 from `D = I`).
+    #[test]
+    fn the_bound_does_not_depend_on_the_channel_scales() {
+        let mut seed = 5;
+        let blocks = RealBlocks::from_channels(&[0, 0, 1, 2, 2]);
+        let n = rand_cmat(5, 5, &mut seed);
+        let t = [1e6, 1.0, 1e-4, 3e3, 1e-2];
+        let scaled = CMat::from_fn(5, 5, |i, j| n[(i, j)] * (t[i] / t[j]));
+        let b0 = rs_mu_upper(&blocks, &n, None, 0.0).unwrap().value;
+        let b1 = rs_mu_upper(&blocks, &scaled, None, 0.0).unwrap().value;
+        assert!((b1 - b0).abs() <= 1e-2 * b0, "{b1} vs {b0}");
+        // Channel 4 feeds nobody: its row may be huge, the bound is that of the rest.
+        let mut feeder = n.clone();
+        for i in 0..5 {
+            feeder[(i, 4)] = Complex::new(0.0, 0.0);
+            feeder[(4, i)] *= 1e6;
+        }
+        let rest = n.view((0, 0), (4, 4)).into_owned();
+        let b_rest = rs_mu_upper(&RealBlocks::from_channels(&[0, 0, 1, 2]), &rest, None, 0.0)
+            .unwrap()
+            .value;
+        let b_feed = rs_mu_upper(&blocks, &feeder, None, 0.0).unwrap().value;
+        // Equal in exact optimisation; the descent is local and stops within 15 % (1.04 vs
+        // 0.91, and 0.96 when the row is not scaled), not at the row's scale.
+        assert!(b_feed <= 1.15 * b_rest, "{b_feed} vs {b_rest}");
     }
 
     #[test]
