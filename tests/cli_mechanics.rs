@@ -53,7 +53,9 @@ fn fireball_modes_hit_the_published_frequencies() {
 
 /// tune_axis with k = 1.6 (c = 0.4, τ = 50 ms): the loop `u = K (r − F G u)` has the
 /// characteristic polynomial `(s² + c s + 1)(τ s + 1)(s² + 8 s + 2) + k (1.5 s² + 3 s + 1)`;
-/// the weight W1 adds its pole −3e-4 and the LFT one integrator hidden from every channel.
+/// the weight W1 adds its pole −3e-4, and nothing else: G = k/(s² + c s + 1) is realised
+/// with its two states (the nested `n · d⁻¹` form left an integrator hidden from every
+/// channel).
 #[test]
 fn closed_loop_poles_are_the_roots_of_the_characteristic_polynomial() {
     let out = skychain(&[
@@ -110,11 +112,8 @@ fn closed_loop_poles_are_the_roots_of_the_characteristic_polynomial() {
         roots += if im > 0.0 { 2 } else { 1 };
     }
     assert_eq!(roots, 5, "{v}");
-    assert_eq!(
-        kinds.iter().filter(|k| *k == "integrator").count(),
-        1,
-        "{kinds:?}"
-    );
+    assert_eq!(kinds.len(), 5, "{kinds:?}");
+    assert!(kinds.iter().all(|k| k != "integrator"), "{kinds:?}");
     assert!(kinds.iter().all(|k| k != "unstable"), "{kinds:?}");
     // A value outside the parameter's range is refused.
     let out = skychain(&[

@@ -359,6 +359,45 @@ impl Lfr {
         })
     }
 
+    /// Closes the last `p` inputs of a `p × (m + p)` LFR on its outputs: the `p × m` LFR of
+    /// `y = X_u u + X_y y`, i.e. `(I − X_y)⁻¹ X_u`, with the same channels. With
+    /// `E = (I − D_y)⁻¹`: `A' = A + B_y E C`, `B' = B_u + B_y E D_u`, `C' = E C`,
+    /// `D' = E D_u`. Fails when `I − D_y` is singular (the loop is ill posed at δ = 0).
+    pub fn feedback(&self) -> Result<Self, LfrError> {
+        use faer::linalg::solvers::DenseSolveCore;
+        let p = self.nrows();
+        if self.ncols() < p {
+            return Err(LfrError::Size {
+                op: "feedback",
+                left: size(self.d.as_ref()),
+                right: format!("at least {p} columns"),
+            });
+        }
+        let m = self.ncols() - p;
+        let i_dy = Mat::from_fn(p, p, |i, j| f64::from(i == j) - self.d[(i, m + j)]);
+        let rcond = reciprocal_condition(i_dy.as_ref());
+        if rcond <= 1e-13 {
+            return Err(LfrError::SingularNominal { rcond });
+        }
+        let e = if p == 0 {
+            Mat::zeros(0, 0)
+        } else {
+            i_dy.partial_piv_lu().inverse()
+        };
+        let b_u = self.b.subcols(0, m).to_owned();
+        let b_y = self.b.subcols(m, p).to_owned();
+        let d_u = self.d.subcols(0, m).to_owned();
+        let ec = &e * &self.c;
+        let ed = &e * &d_u;
+        Ok(Self {
+            channels: self.channels.clone(),
+            a: &self.a + &b_y * &ec,
+            b: &b_u + &b_y * &ed,
+            c: ec,
+            d: ed,
+        })
+    }
+
     /// The LFR in centred variables `u_k` turned into one in `δ_k`, for
     /// `u_k = (c_k + δ_k)/(1 + c_k δ_k)` (`coefficients`: the pairs `(k, c_k)`, `|c_k| < 1`;
     /// the other parameters unchanged), the map of an off-centre parameter's δ to its
@@ -593,10 +632,22 @@ impl Lfr {
             }
         }
         let rows = |m: MatRef<'_, f64>, start: usize, len: usize| m.subrows(start, len).to_owned();
+        // A block whose reachable subspace is all of it keeps the identity basis rather
+        // than an orthonormal one: the same span, and no rounding in a block that does not
+        // shrink (a double integrator's exact zeros stay exact, so its poles stay at s = 0
+        // rather than moving by √ε).
+        let basis = |m: MatRef<'_, f64>, l: usize| {
+            let v = orth(m, tol);
+            if v.ncols() == l {
+                Mat::identity(l, l)
+            } else {
+                v
+            }
+        };
         // Initial bases: P_k range(B).
         let mut bases: Vec<Mat<f64>> = blocks
             .iter()
-            .map(|&(_, s, l)| orth(rows(self.b.as_ref(), s, l).as_ref(), tol))
+            .map(|&(_, s, l)| basis(rows(self.b.as_ref(), s, l).as_ref(), l))
             .collect();
         loop {
             let t = assemble_block_basis(&blocks, &bases, q);
@@ -610,7 +661,7 @@ impl Lfr {
                         rows(self.b.as_ref(), s, l).as_ref(),
                         rows(at.as_ref(), s, l).as_ref(),
                     );
-                    let new = orth(cand.as_ref(), tol);
+                    let new = basis(cand.as_ref(), l);
                     if new.ncols() > old.ncols() {
                         grew = true;
                     }
@@ -704,6 +755,41 @@ mod tests {
             let uv = (c + d[0]) / (1.0 + c * d[0]);
             let want = (2.0 + uv) * (1.0 - 3.0 * uv * d[1]);
             assert!((at(&y, &d) - want).abs() < 1e-13, "{d:?}");
+        }
+    }
+
+    /// `1/(s² (s² + 2))` in `p = 1/s`, in observer form (four channels of p, `A` the
+    /// companion matrix with `−2` below the diagonal): nothing to remove, so `reduce` keeps
+    /// its exact zeros (up to an exact power-of-two scaling). An orthonormal basis of the whole block would round the
+    /// exact zeros of the double integrator, and move its poles at s = 0 by √ε.
+    #[test]
+    fn reduce_keeps_a_block_that_does_not_shrink_exact() {
+        let x = Lfr {
+            channels: vec![0; 4],
+            a: Mat::from_fn(4, 4, |i, j| match (i, j) {
+                (1, 0) => -2.0,
+                _ if j == i + 1 => 1.0,
+                _ => 0.0,
+            }),
+            b: Mat::from_fn(4, 1, |i, _| f64::from(i == 3)),
+            c: Mat::from_fn(1, 4, |_, j| f64::from(j == 0)),
+            d: Mat::zeros(1, 1),
+        };
+        let r = x.reduce(1e-12);
+        assert_eq!(r.channels(), x.channels());
+        // The power-of-two balancing may rescale entries, exactly; no zero may fill in.
+        let zeros = |m: &Mat<f64>| -> Vec<bool> {
+            (0..m.nrows())
+                .flat_map(|i| (0..m.ncols()).map(move |j| (i, j)))
+                .map(|(i, j)| m[(i, j)] == 0.0)
+                .collect()
+        };
+        for (got, want) in [(&r.a, &x.a), (&r.b, &x.b), (&r.c, &x.c)] {
+            assert_eq!(zeros(got), zeros(want), "{got:?}");
+        }
+        for pv in [0.5_f64, -3.0, 1e3] {
+            let want = pv.powi(4) / (1.0 + 2.0 * pv * pv);
+            assert!((at(&r, &[pv]) - want).abs() <= 1e-13 * want.abs(), "{pv}");
         }
     }
 

@@ -64,7 +64,8 @@ pub struct Tunable {
 }
 
 impl Tunable {
-    /// The block `k ⊗ I_r` at the current value.
+    /// The block `k ⊗ I_r` at the current value; a transfer function's states are named
+    /// `NAME.x1`, `NAME.x2`, … over the `r` copies.
     pub fn block(&self) -> Result<StateSpace, LtiError> {
         let single = match &self.kind {
             TunableKind::Scalar { initial, value, .. } => {
@@ -74,7 +75,9 @@ impl Tunable {
                 TransferFunction::from_coeffs(num, den)?.to_state_space()?
             }
         };
-        append_all(&vec![single; self.repeats])
+        let block = append_all(&vec![single; self.repeats])?;
+        let n = block.nstates();
+        block.with_states((1..=n).map(|k| format!("{}.x{k}", self.name)))
     }
 
     /// Sets a tunable transfer function to `num/den` (descending powers of `s`, proper, of

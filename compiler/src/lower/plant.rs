@@ -251,11 +251,14 @@ pub fn generalized_plant(module: &Module) -> Result<GeneralizedPlant, Vec<Diagno
             )
             .expect("invariant: a double integrator");
             for i in 0..3 {
+                // Named as the mechanics' states: the angle, then its rate.
+                let angle = format!("{}.angle{}", g.name, i + 1);
                 let sys = double
                     .clone()
                     .with_inputs([accel[i].clone()])
                     .and_then(|s| s.with_outputs([angles[i].clone()]))
-                    .expect("invariant: one input, one output");
+                    .and_then(|s| s.with_states([angle.clone(), format!("d({angle})")]))
+                    .expect("invariant: one input, one output, two states");
                 low.graph.systems.push(sys);
             }
             for (axis, _) in &kin.reaction {
@@ -334,7 +337,7 @@ pub fn generalized_plant(module: &Module) -> Result<GeneralizedPlant, Vec<Diagno
         let inputs = ports.names(Port::TfIn(id));
         // `tf_instance`: a driven tunable transfer function stays an open channel.
         let y = low
-            .tf_instance(id, &inputs)
+            .named(&tf.name, |low| low.tf_instance(id, &inputs))
             .map_err(|e| vec![e.diagnostic(&format!("`{}`", tf.name), tf.span)])?;
         for (name, src) in ports.names(Port::TfOut(id)).into_iter().zip(y) {
             low.graph.sum(name, vec![(src, 1.0)]);
@@ -346,7 +349,7 @@ pub fn generalized_plant(module: &Module) -> Result<GeneralizedPlant, Vec<Diagno
             continue;
         }
         let y = low
-            .delay(i, &ports.names(Port::DelayIn(id)))
+            .named(&d.name, |low| low.delay(i, &ports.names(Port::DelayIn(id))))
             .map_err(|e| vec![e.diagnostic(&format!("`{}`", d.name), d.span)])?;
         for (name, src) in ports.names(Port::DelayOut(id)).into_iter().zip(y) {
             low.graph.sum(name, vec![(src, 1.0)]);
@@ -391,8 +394,10 @@ pub fn generalized_plant(module: &Module) -> Result<GeneralizedPlant, Vec<Diagno
         let y = match r.weight {
             Some(w) => {
                 let tf = &module.tfs[w.index()];
-                low.lower(tf.value, &y)
-                    .map_err(|e| vec![e.diagnostic(&format!("weight `{}`", tf.name), tf.span)])?
+                low.named(&format!("{}.{}", r.name, tf.name), |low| {
+                    low.lower(tf.value, &y)
+                })
+                .map_err(|e| vec![e.diagnostic(&format!("weight `{}`", tf.name), tf.span)])?
             }
             None => y,
         };

@@ -25,7 +25,7 @@ use skychain_runtime::tf::TransferFunction;
 
 use super::eval::{EvalError, Symbolic, eval, eval_error};
 use crate::lfr::Lfr;
-use crate::symbolic::{Rational, realize_matrix, realize_rational};
+use crate::symbolic::{Rational, realize_matrix, realize_rational, realize_transfer};
 
 /// Rank tolerance of the LFT reduction of a block.
 const REDUCE_TOL: f64 = 1e-12;
@@ -56,6 +56,9 @@ pub(super) struct Graph {
     pub vars: Vec<VarChannel>,
     pub tunable_tfs: Vec<TunableChannel>,
     counter: usize,
+    /// The top-level instance being lowered and how many states it has so far: its
+    /// blocks' states are named `NAME.x1`, `NAME.x2`, … (`None`: the default `x1`, …).
+    scope: Option<(String, usize)>,
 }
 
 impl Graph {
@@ -63,6 +66,14 @@ impl Graph {
     pub fn fresh(&mut self, hint: &str) -> String {
         self.counter += 1;
         format!("#{}:{hint}", self.counter)
+    }
+
+    /// The names of the next `n` states of the current instance (`None` outside one).
+    fn state_names(&mut self, n: usize) -> Option<Vec<String>> {
+        let (name, count) = self.scope.as_mut()?;
+        let names = (1..=n).map(|k| format!("{name}.x{}", *count + k)).collect();
+        *count += n;
+        Some(names)
     }
 
     /// `out = Σ gain · name`.
@@ -114,10 +125,15 @@ impl Graph {
         in_names.extend(inputs.iter().cloned());
         let outputs: Vec<String> = (0..p).map(|_| self.fresh(hint)).collect();
         out_names.extend(outputs.iter().cloned());
-        let sys = StateSpace::new(am, bm, cm, dm)
+        let mut sys = StateSpace::new(am, bm, cm, dm)
             .and_then(|s| s.with_inputs(in_names))
             .and_then(|s| s.with_outputs(out_names))
             .expect("invariant: block sizes follow the LFR's");
+        if let Some(names) = self.state_names(nx) {
+            sys = sys
+                .with_states(names)
+                .expect("invariant: one name per state");
+        }
         self.systems.push(sys);
         outputs
     }
@@ -125,10 +141,15 @@ impl Graph {
     /// A numeric block reading `inputs`; returns its output names.
     fn numeric_block(&mut self, sys: StateSpace, inputs: &[String], hint: &str) -> Vec<String> {
         let outputs: Vec<String> = (0..sys.noutputs()).map(|_| self.fresh(hint)).collect();
-        let sys = sys
+        let mut sys = sys
             .with_inputs(inputs.iter().cloned())
             .and_then(|s| s.with_outputs(outputs.iter().cloned()))
             .expect("invariant: names match the block's size");
+        if let Some(names) = self.state_names(sys.nstates()) {
+            sys = sys
+                .with_states(names)
+                .expect("invariant: one name per state");
+        }
         self.systems.push(sys);
         outputs
     }
@@ -434,6 +455,24 @@ impl TfLowering<'_> {
         let lfr = realize_rational(&r)
             .map_err(|e| LowerError::Lfr(e.to_string()))?
             .reduce(REDUCE_TOL);
+        // The observer form has one state per order; the nested `n · d⁻¹` above can have
+        // more (a hidden mode) but sometimes fewer parameter occurrences. The fewer
+        // occurrences of the parameters win (the conservatism of the μ bounds grows with
+        // them: the two-mass plant's margin bound is 2.88 with the nested form's 5 and 1.58
+        // with the observer form's 6), then the fewer states.
+        let coefficient = |c: &SPoly, j: usize| c.get(n - j).cloned().unwrap_or_else(|| 0.0.into());
+        let (num_p, den_p): (Vec<Rational>, Vec<Rational>) = (0..=n)
+            .map(|j| (coefficient(&num, j), coefficient(&den, j)))
+            .unzip();
+        let p_var = self.p_var;
+        let cost = |l: &Lfr| {
+            let states = l.repetitions(p_var);
+            (l.channels().len() - states, states)
+        };
+        let lfr = match realize_transfer(&num_p, &den_p, p_var) {
+            Ok(obs) if cost(&obs) < cost(&lfr) => obs,
+            _ => lfr,
+        };
         Ok(self.graph.lfr_block(&lfr, self.p_var, &inputs, hint))
     }
 
@@ -706,6 +745,21 @@ impl TfLowering<'_> {
             return Ok(vec![w]);
         }
         self.lower(tf.value, inputs)
+    }
+
+    /// Runs `f` with the states of the blocks it creates named after the instance `name`
+    /// (`name.x1`, `name.x2`, … over the whole instance). Inside another instance (a `tf`
+    /// used in a `tf`) the outer name is kept, so the numbering stays unique.
+    pub fn named<T>(&mut self, name: &str, f: impl FnOnce(&mut Self) -> T) -> T {
+        let outer = self.graph.scope.is_none();
+        if outer {
+            self.graph.scope = Some((name.to_string(), 0));
+        }
+        let out = f(self);
+        if outer {
+            self.graph.scope = None;
+        }
+        out
     }
 
     /// A `delay` instance on `inputs` (one Padé block per channel).

@@ -22,4 +22,4 @@ pub use matrix::realize_poly_matrix;
 pub use param::{ParamMap, ParamMapError};
 pub use poly::{Monomial, Poly};
 pub use rational::{Bilinear, Rational, RationalError};
-pub use realize::{realize_matrix, realize_poly, realize_rational};
+pub use realize::{realize_matrix, realize_poly, realize_rational, realize_transfer};

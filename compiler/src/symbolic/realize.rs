@@ -4,7 +4,8 @@
 //! (`p = p₀ + δ_k · q`, `p₀` free of `δ_k`), a rational function as `n · d⁻¹` (its
 //! denominator is normalised to `d(0) = 1`), and a matrix entry by entry followed by the
 //! exact structured reduction [`Lfr::reduce`], which merges the occurrences the entries
-//! share.
+//! share. A transfer function in `p = 1/s` can also be realised in observer form
+//! ([`realize_transfer`]: one channel of `p` per order, no hidden mode).
 
 use faer::Mat;
 
@@ -48,6 +49,67 @@ pub fn realize_rational(r: &Rational) -> Result<Lfr, LfrError> {
     n.mul(&d)
 }
 
+/// The LFR of the SISO transfer function `Σ nᵢ pⁱ / Σ dᵢ pⁱ` in `p = 1/s` (variable
+/// `p_var`), `num[i] = nᵢ`, `den[i] = dᵢ` rational in the other variables, `d₀ ≠ 0` at the
+/// nominal point, in observer form: `y = c₀ u + p ([c₁, −e₁] [u; y] + p ([c₂, −e₂] [u; y]
+/// + …))`, closed on `y`. It has exactly `n = deg` channels of `p` (a state per order: no
+/// hidden mode). Two scalings of the rows are tried and the one with fewer channels of the
+/// other variables kept: divided, `cᵢ = nᵢ/d₀`, `eᵢ = dᵢ/d₀` (exact rational division, so
+/// common factors cancel: `τ/(τ + p)` has one τ), and undivided, rows `[nᵢ, −dᵢ]` under a
+/// single `d₀⁻¹` (`k/(m₁m₂ s⁴ + k(m₁ + m₂) s²)` has six occurrences, not the eight of
+/// `k/(m₁m₂)` and `k/m₁ + k/m₂`). Fails when `d₀` vanishes at the nominal point or `num`
+/// has more coefficients than `den`.
+pub fn realize_transfer(num: &[Rational], den: &[Rational], p_var: usize) -> Result<Lfr, LfrError> {
+    if num.len() > den.len() || den.is_empty() {
+        return Err(LfrError::Size {
+            op: "realize_transfer",
+            left: format!("{} numerator coefficients", num.len()),
+            right: format!("{} denominator coefficients", den.len()),
+        });
+    }
+    let d0 = &den[0];
+    let singular = |_| LfrError::SingularNominal { rcond: 0.0 };
+    let divided = observer_form(num, den, p_var, |c| c.div(d0).map_err(singular))?
+        .feedback()?
+        .reduce(REDUCE_TOL);
+    let inv_d0 = realize_rational(&Rational::from(1.0).div(d0).map_err(singular)?)?;
+    let undivided = inv_d0
+        .mul(&observer_form(num, den, p_var, |c| Ok(c.clone()))?)?
+        .feedback()?
+        .reduce(REDUCE_TOL);
+    Ok(if undivided.channels().len() < divided.channels().len() {
+        undivided
+    } else {
+        divided
+    })
+}
+
+/// The `1 × 2` LFR `[c₀, 0] + p ([c₁, −e₁] + p ([c₂, −e₂] + …))` of [`realize_transfer`],
+/// with `cᵢ = scale(nᵢ)` and `eᵢ = scale(dᵢ)` (`e₀` unused: the row of `p⁰` is `[c₀, 0]`).
+fn observer_form(
+    num: &[Rational],
+    den: &[Rational],
+    p_var: usize,
+    scale: impl Fn(&Rational) -> Result<Rational, LfrError>,
+) -> Result<Lfr, LfrError> {
+    let n = den.len() - 1;
+    let zero = Rational::from(0.0);
+    let row = |i: usize| -> Result<Lfr, LfrError> {
+        let c = scale(num.get(i).unwrap_or(&zero))?;
+        let e = if i == 0 {
+            zero.clone()
+        } else {
+            scale(&den[i])?.neg()
+        };
+        realize_matrix(&[vec![c, e]])
+    };
+    let mut q = row(n)?;
+    for i in (0..n).rev() {
+        q = row(i)?.add(&Lfr::parameter(p_var).mul(&q)?)?;
+    }
+    Ok(q)
+}
+
 /// The LFR of a matrix of rational functions (`rows[i][j]`), reduced.
 pub fn realize_matrix(rows: &[Vec<Rational>]) -> Result<Lfr, LfrError> {
     let ncols = rows.first().map_or(0, Vec::len);
@@ -79,6 +141,45 @@ pub fn realize_matrix(rows: &[Vec<Rational>]) -> Result<Lfr, LfrError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `k p² / (1 + c p + p²)` (`k/(s² + c s + 1)` in `p = 1/s`, variables k = 0, c = 1,
+    /// p = 2): two channels of p, one of k, one of c; its value matches at random points.
+    #[test]
+    fn observer_form_has_one_p_channel_per_order() {
+        let (k, c, p) = (Poly::var(0), Poly::var(1), 2);
+        let k = Rational::from(Poly::constant(2.0).add(&k.scale(0.4)));
+        let c = Rational::from(Poly::constant(0.4).add(&c.scale(0.1)));
+        let num = [Rational::from(0.0), Rational::from(0.0), k.clone()];
+        let den = [Rational::from(1.0), c.clone(), Rational::from(1.0)];
+        let l = realize_transfer(&num, &den, p).unwrap();
+        assert_eq!(
+            (l.repetitions(p), l.repetitions(0), l.repetitions(1)),
+            (2, 1, 1)
+        );
+        for d in [[0.3, -0.7, 0.2], [-1.0, 1.0, -0.5], [0.9, 0.1, 1.3]] {
+            let (kv, cv, pv) = (2.0 + 0.4 * d[0], 0.4 + 0.1 * d[1], d[2]);
+            let want = kv * pv * pv / (1.0 + cv * pv + pv * pv);
+            let got = l.eval(&d).unwrap()[(0, 0)];
+            assert!(
+                (got - want).abs() < 1e-13 * want.abs().max(1.0),
+                "{got} vs {want}"
+            );
+        }
+    }
+
+    /// `τ/(τ + p)` (`τ s/(τ s + 1)`): the τ of the numerator cancels with d₀, one τ left.
+    #[test]
+    fn observer_form_divides_by_the_leading_coefficient() {
+        let tau = Rational::from(Poly::constant(0.1).add(&Poly::var(0).scale(0.05)));
+        let l = realize_transfer(&[tau.clone()], &[tau.clone(), Rational::from(1.0)], 1).unwrap();
+        assert_eq!((l.repetitions(1), l.repetitions(0)), (1, 1));
+        for d in [[0.5, 0.25], [-1.0, -2.0]] {
+            let t = 0.1 + 0.05 * d[0];
+            let want = t / (t + d[1]);
+            let got = l.eval(&d).unwrap()[(0, 0)];
+            assert!((got - want).abs() < 1e-13, "{got} vs {want}");
+        }
+    }
 
     #[test]
     fn horner_uses_degree_occurrences() {
