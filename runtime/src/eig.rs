@@ -88,43 +88,15 @@ pub fn real_eigenvalues(a: MatRef<'_, f64>, context: &str) -> Result<Vec<c64>, L
 }
 
 /// `T⁻¹ A T` for the diagonal `T` of powers of two that makes each row's off-diagonal
-/// 1-norm close to its column's (Osborne's iteration as in LAPACK `dgebal`, without the
-/// permutations): same eigenvalues, exactly.
+/// 1-norm close to its column's ([`crate::scaling::balancing_scale`] of `A` alone, LAPACK
+/// `dgebal`'s scaling without the permutations): same eigenvalues, exactly.
 fn balanced(a: MatRef<'_, f64>) -> Mat<f64> {
     let n = a.nrows();
-    let mut b = a.to_owned();
-    for _ in 0..100 {
-        let mut changed = false;
-        for i in 0..n {
-            let (mut row, mut col) = (0.0_f64, 0.0_f64);
-            for j in 0..n {
-                if j != i {
-                    row += b[(i, j)].abs();
-                    col += b[(j, i)].abs();
-                }
-            }
-            if row == 0.0 || col == 0.0 || !(row.is_finite() && col.is_finite()) {
-                continue;
-            }
-            // Scaling state i by f multiplies column i by f and divides row i by f.
-            let k = (0.5 * (row / col).log2()).round();
-            if k == 0.0 {
-                continue;
-            }
-            let f = 2.0_f64.powi(k as i32);
-            if col * f + row / f < 0.95 * (col + row) {
-                for j in 0..n {
-                    b[(j, i)] *= f;
-                    b[(i, j)] /= f;
-                }
-                changed = true;
-            }
-        }
-        if !changed {
-            break;
-        }
+    let none = Mat::<f64>::zeros(n, 0);
+    match crate::scaling::balancing_scale(a, none.as_ref(), none.transpose()) {
+        Ok(t) => Mat::from_fn(n, n, |i, j| a[(i, j)] * t[j] / t[i]),
+        Err(_) => a.to_owned(),
     }
-    b
 }
 
 /// Eigenvalues and right eigenvectors of a real square matrix: `(λ, V)` with
