@@ -116,6 +116,15 @@ impl BoundProblem for RsProblem {
     }
 }
 
+/// A pole with `Re λ ≤ 1e-11 |λ| + MARGINAL` (rad/s) is not a crossing. A mode at s = 0
+/// that no δ moves (a free yaw the hidden-mode removal left, up to rounding) comes out at
+/// `±1e-16`-ish with a sign set by rounding; taken for unstable it made the scan report a
+/// "destabilising" point next to the certified lower bound (FIREBall: [0.48141, 0.48155]
+/// at 0 rad/s, while the closed loop at twice that point has no pole right of −0.001 but
+/// the free integrator). A genuine crossing beyond the verified step `ε` moves a pole by
+/// far more than 1e-9 rad/s (a time constant of 30 years).
+const MARGINAL: f64 = 1e-9;
+
 /// What the closed loop `F_u(M, Δ(δ))` is at one point of a ray.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Probe {
@@ -154,7 +163,7 @@ fn probe(sys: &UncertainSystem, delta: &[f64]) -> Result<Probe, RobustError> {
     };
     let worst = poles.iter().copied().max_by(|a, b| a.re.total_cmp(&b.re));
     Ok(match worst {
-        Some(z) if z.re > 1e-11 * z.norm() + 1e-300 => Probe::Unstable(z.re, z.im.abs()),
+        Some(z) if z.re > 1e-11 * z.norm() + MARGINAL => Probe::Unstable(z.re, z.im.abs()),
         _ => Probe::Stable,
     })
 }
@@ -394,6 +403,37 @@ mod tests {
             })
         };
         assert_eq!(ray_crossing(wild, 1.0, 100.0).unwrap(), None);
+    }
+
+    /// A mode at +1e-14 rad/s that no δ moves (rounding of a free integrator) is no
+    /// crossing; a pole that δ pushes to +1e-3 is.
+    #[test]
+    fn a_pole_at_zero_up_to_rounding_is_not_a_crossing() {
+        use faer::Mat;
+        // States (x1, x2): x1' = 1e-14 x1 (fixed), x2' = −x2 + w, z = 2 x2: at δ,
+        // x2' = (−1 + 2δ) x2, unstable beyond δ = 0.5.
+        let m = StateSpace::new(
+            Mat::from_fn(2, 2, |i, j| match (i, j) {
+                (0, 0) => 1e-14,
+                (1, 1) => -1.0,
+                _ => 0.0,
+            }),
+            Mat::from_fn(2, 1, |i, _| f64::from(i == 1)),
+            Mat::from_fn(1, 2, |_, j| if j == 1 { 2.0 } else { 0.0 }),
+            Mat::zeros(1, 1),
+        )
+        .unwrap();
+        let p = crate::uncertain::UncertainParameter {
+            name: "k".into(),
+            unit: String::new(),
+            nominal: 1.0,
+            lower: 0.0,
+            upper: 2.0,
+            angle: false,
+        };
+        let sys = UncertainSystem::new(m, vec![p], vec![0]).unwrap();
+        assert_eq!(probe(&sys, &[0.3]).unwrap(), Probe::Stable);
+        assert!(matches!(probe(&sys, &[0.5005]).unwrap(), Probe::Unstable(re, _) if re > 9e-4));
     }
 
     #[test]
