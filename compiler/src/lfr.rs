@@ -331,7 +331,6 @@ impl Lfr {
     /// `X⁻¹` for a square `X` whose nominal value `D` is invertible:
     /// `A' = A − B D⁻¹ C`, `B' = B D⁻¹`, `C' = −D⁻¹ C`, `D' = D⁻¹`.
     pub fn inverse(&self) -> Result<Self, LfrError> {
-        use faer::linalg::solvers::DenseSolveCore;
         if self.nrows() != self.ncols() {
             return Err(LfrError::Size {
                 op: "inverse",
@@ -339,16 +338,8 @@ impl Lfr {
                 right: "a square matrix".into(),
             });
         }
-        let n = self.nrows();
-        let rcond = reciprocal_condition(self.d.as_ref());
-        if rcond <= 1e-13 {
-            return Err(LfrError::SingularNominal { rcond });
-        }
-        let dinv = if n == 0 {
-            Mat::zeros(0, 0)
-        } else {
-            self.d.partial_piv_lu().inverse()
-        };
+        let dinv = checked_inverse(self.d.as_ref())
+            .map_err(|rcond| LfrError::SingularNominal { rcond })?;
         let b_dinv = &self.b * &dinv;
         Ok(Self {
             channels: self.channels.clone(),
@@ -364,7 +355,6 @@ impl Lfr {
     /// `E = (I − D_y)⁻¹`: `A' = A + B_y E C`, `B' = B_u + B_y E D_u`, `C' = E C`,
     /// `D' = E D_u`. Fails when `I − D_y` is singular (the loop is ill posed at δ = 0).
     pub fn feedback(&self) -> Result<Self, LfrError> {
-        use faer::linalg::solvers::DenseSolveCore;
         let p = self.nrows();
         if self.ncols() < p {
             return Err(LfrError::Size {
@@ -375,15 +365,8 @@ impl Lfr {
         }
         let m = self.ncols() - p;
         let i_dy = Mat::from_fn(p, p, |i, j| f64::from(i == j) - self.d[(i, m + j)]);
-        let rcond = reciprocal_condition(i_dy.as_ref());
-        if rcond <= 1e-13 {
-            return Err(LfrError::SingularNominal { rcond });
-        }
-        let e = if p == 0 {
-            Mat::zeros(0, 0)
-        } else {
-            i_dy.partial_piv_lu().inverse()
-        };
+        let e =
+            checked_inverse(i_dy.as_ref()).map_err(|rcond| LfrError::SingularNominal { rcond })?;
         let b_u = self.b.subcols(0, m).to_owned();
         let b_y = self.b.subcols(m, p).to_owned();
         let d_u = self.d.subcols(0, m).to_owned();
@@ -409,7 +392,6 @@ impl Lfr {
     /// `W (I − A W)⁻¹ = Δ (I − (A − diag(c)) Δ)⁻¹` leaves `A − diag(c)`.
     /// Fails when `I − A D₀` is singular: the LFR is ill posed at the nominal point.
     pub fn with_bilinear_channels(&self, coefficients: &[(usize, f64)]) -> Result<Self, LfrError> {
-        use faer::linalg::solvers::DenseSolveCore;
         let q = self.channels.len();
         let coef: Vec<f64> = self
             .channels
@@ -423,14 +405,7 @@ impl Lfr {
             .collect();
         let d0 = Mat::from_fn(q, q, |i, j| if i == j { coef[i] } else { 0.0 });
         let i_ad0 = Mat::<f64>::identity(q, q) - &self.a * &d0;
-        if q > 0 && reciprocal_condition(i_ad0.as_ref()) <= 1e-13 {
-            return Err(LfrError::IllPosed);
-        }
-        let qm = if q == 0 {
-            Mat::zeros(0, 0)
-        } else {
-            i_ad0.partial_piv_lu().inverse()
-        };
+        let qm = checked_inverse(i_ad0.as_ref()).map_err(|_| LfrError::IllPosed)?;
         let qa = &qm * &self.a;
         let qb = &qm * &self.b;
         let c = &self.c * (Mat::<f64>::identity(q, q) + &d0 * &qa);
@@ -708,6 +683,21 @@ fn assemble_block_basis(
         col += v.ncols();
     }
     t
+}
+
+/// The inverse of a square `m` whose reciprocal condition number is above 1e-13 (the empty
+/// matrix for an empty one), or that reciprocal condition number.
+pub(crate) fn checked_inverse(m: MatRef<'_, f64>) -> Result<Mat<f64>, f64> {
+    use faer::linalg::solvers::DenseSolveCore;
+    let rcond = reciprocal_condition(m);
+    if rcond <= 1e-13 {
+        return Err(rcond);
+    }
+    Ok(if m.nrows() == 0 {
+        Mat::zeros(0, 0)
+    } else {
+        m.partial_piv_lu().inverse()
+    })
 }
 
 /// Reciprocal 2-norm condition number `σ_min / σ_max` (1 for an empty matrix, 0 for a

@@ -119,15 +119,8 @@ pub(super) fn invert_accelerations(
     // Column of h = [x; u] in g'.
     let hcol = |j: usize| if j < 2 * nk { j } else { j + n };
     let dra = Mat::from_fn(n, n, |i, j| d[(i, 2 * nk + j)]);
-    let rcond = crate::lfr::reciprocal_condition(dra.as_ref());
-    if rcond <= 1e-13 {
-        return Err(TwoPortError::SingularMass { rcond });
-    }
-    let x = if n == 0 {
-        Mat::zeros(0, 0)
-    } else {
-        dra.partial_piv_lu().inverse()
-    };
+    let x = crate::lfr::checked_inverse(dra.as_ref())
+        .map_err(|rcond| TwoPortError::SingularMass { rcond })?;
     let cr = Mat::from_fn(n, q, |i, j| cm[(i, j)]);
     let drh = Mat::from_fn(n, nh, |i, j| d[(i, hcol(j))]);
     let acc_w = -(&x * &cr);
