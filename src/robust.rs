@@ -21,7 +21,8 @@
 //! frequency bands it left to splitting; 0 when not computed), `worst` {parameter:
 //! physical value (SI, radians)}}], `stability_margin` {`lower`, `upper`, `omega` (rad/s,
 //! of the destabilising point's crossing pole), `mu_omega` (rad/s, where the μ bound behind
-//! `lower` peaks), `destabilizing` {parameter: physical value} or `null`} (the
+//! `lower` peaks), `boxes` (sub-boxes of its branch and bound with `--split`, 0 when none
+//! ran), `destabilizing` {parameter: physical value} or `null`} (the
 //! margin is in units of the normalised box: 1 is the declared ranges; `null` when skipped
 //! or when it cannot be computed, then `stability_error` says why), `seconds`.
 
@@ -59,9 +60,12 @@ pub struct RobustArgs {
     /// Analyse only this requirement (repeatable; default: all).
     #[arg(long = "requirement", value_name = "NAME")]
     requirements: Vec<String>,
-    /// Branch and bound for the upper bounds: where the whole box's bound is more than 5 %
-    /// above the lower one, split the parameter box into at most this many sub-boxes per
-    /// frequency band, each certified over that band only (1: the whole box only).
+    /// Branch and bound: where the whole box's bound is more than 5 % above the lower one,
+    /// split the parameter box into at most this many sub-boxes per frequency band, each
+    /// certified over that band only (1: the whole box only). For the worst-case gains this
+    /// tightens the upper bounds; for the stability margin it certifies the declared box
+    /// (or, when a destabilising point lies inside it, the box 5 % inside that point), or
+    /// finds a closer destabilising point at a sub-box centre.
     #[arg(long, value_name = "BOXES", default_value_t = 1,
           value_parser = clap::value_parser!(u32).range(1..))]
     split: u32,
@@ -356,6 +360,10 @@ pub fn run(args: &RobustArgs) -> Result<ExitCode, String> {
         let (sys, hidden) = without_hidden_modes(&sys)?;
         let opts = RobstabOptions {
             seed: args.seed,
+            split: SplitOptions {
+                max_boxes: args.split as usize,
+                ..SplitOptions::default()
+            },
             ..RobstabOptions::default()
         };
         match robust_stability(&sys, &opts) {
@@ -432,6 +440,7 @@ pub fn run(args: &RobustArgs) -> Result<ExitCode, String> {
                 "upper": num(rs.upper),
                 "omega": num(rs.omega),
                 "mu_omega": num(rs.mu_peak_omega),
+                "boxes": rs.split.as_ref().map_or(0, |s| s.bound.nboxes()),
                 "destabilizing": rs
                     .destabilizing_physical
                     .as_ref()
@@ -472,6 +481,22 @@ pub fn run(args: &RobustArgs) -> Result<ExitCode, String> {
         match &rs.destabilizing_physical {
             Some(p) => println!("  destabilising: {}", point_text(&params, p)),
             None => println!("  no destabilising point found"),
+        }
+        if let Some(split) = &rs.split {
+            let b = &split.bound;
+            let outcome = if split.certified() {
+                "certified robustly stable"
+            } else if b.unstable_point.is_some() {
+                "not robustly stable: an unstable sub-box centre is the destabilising point"
+            } else {
+                "not certified within the sub-box budget"
+            };
+            println!(
+                "  branch and bound over {} × the declared ranges: {outcome} ({} sub-boxes over {} band(s))",
+                bound_text(split.scale),
+                b.nboxes(),
+                b.bands.len()
+            );
         }
     }
     if let Some(e) = &stability_error {

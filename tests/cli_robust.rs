@@ -87,6 +87,7 @@ fn asymmetric_range_in_physical_units() {
     let sm = &v["stability_margin"];
     let (lower, upper) = (f(&sm["lower"]), f(&sm["upper"]));
     assert!(lower <= upper, "{sm}");
+    assert_eq!(sm["boxes"], 0, "no branch and bound without --split: {sm}");
     assert!(
         lower >= 0.999 * kcrit && upper <= 1.001 * kcrit,
         "{sm} vs {kcrit}"

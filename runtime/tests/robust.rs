@@ -571,3 +571,89 @@ fn the_margin_certificate_crosses_a_lightly_damped_resonance() {
         assert!(a < 0.0, "{d:?}: abscissa {a}");
     }
 }
+
+/// `sys` with its parameter box widened `s` times about the nominal (the Δ inputs of `M`
+/// scaled by `s`): the margin is divided by `s`.
+fn widened(sys: &UncertainSystem, s: f64) -> UncertainSystem {
+    let (m, q) = (sys.interconnection(), sys.nchannels());
+    let scale = |j: usize| if j < q { s } else { 1.0 };
+    let b = Mat::from_fn(m.nstates(), m.ninputs(), |i, j| scale(j) * m.b()[(i, j)]);
+    let d = Mat::from_fn(m.noutputs(), m.ninputs(), |i, j| scale(j) * m.d()[(i, j)]);
+    let m = StateSpace::new(m.a().to_owned(), b, m.c().to_owned(), d).unwrap();
+    UncertainSystem::new(m, sys.parameters().to_vec(), sys.channels().to_vec()).unwrap()
+}
+
+/// Branch and bound of the margin, on lightly damped systems widened so that the whole
+/// box's lower bound is 80–90 % of what it should answer for, `k_t = min(1, upper / 1.05)`.
+/// Splitting into at most 64 sub-boxes per band either certifies that box (the lower bound
+/// becomes `k_t`, the partitions tile it, points inside it are stable), or meets a sub-box
+/// centre that is unstable: a flutter tongue of the two nearly coincident modes that no ray
+/// from the vertices crossed, which lowers the upper bound and is checked by the poles.
+#[test]
+fn splitting_the_box_certifies_the_margin_or_finds_a_closer_instability() {
+    use skychain_runtime::analysis::spectral_abscissa;
+    use skychain_runtime::robust::SplitOptions;
+    let opts = RobstabOptions {
+        split: SplitOptions {
+            max_boxes: 64,
+            tolerance: 0.05,
+        },
+        ..Default::default()
+    };
+    // (draw, whole-box lower bound aimed at, certified expected)
+    let cases = [(4, 0.9, true), (0, 0.8, true), (7, 0.9, false)];
+    for (t, ratio, certified) in cases {
+        let base = lightly_damped_system(t);
+        let scale = robust_stability(&base, &RobstabOptions::default())
+            .unwrap()
+            .lower
+            / ratio;
+        let sys = widened(&base, scale);
+        let k = sys.parameters().len();
+        let rs = robust_stability(&sys, &RobstabOptions::default()).unwrap();
+        let kt = (rs.upper / 1.05).min(1.0);
+        assert!(
+            rs.lower < 0.98 * kt,
+            "system {t}: [{}, {}]",
+            rs.lower,
+            rs.upper
+        );
+        let split_rs = robust_stability(&sys, &opts).unwrap();
+        let split = split_rs.split.as_ref().expect("the box was split");
+        assert!(
+            (split.scale - kt).abs() <= 1e-12 * kt,
+            "{} vs {kt}",
+            split.scale
+        );
+        assert_eq!(split.certified(), certified, "system {t}: {split:?}");
+        assert!(split_rs.lower <= split_rs.upper);
+        for band in &split.bound.bands {
+            let volume: f64 = band
+                .boxes
+                .iter()
+                .map(|b| (0..k).map(|i| b.hi[i] - b.lo[i]).product::<f64>())
+                .sum();
+            assert!((volume - 2f64.powi(k as i32)).abs() < 1e-12, "{volume}");
+        }
+        if certified {
+            assert_eq!(split_rs.lower, kt, "system {t}, whole box: {}", rs.lower);
+            assert_eq!(split_rs.upper, rs.upper);
+            assert!(split.bound.bands.iter().all(|b| b.level() <= 1.0));
+        } else {
+            assert_eq!(split_rs.lower, rs.lower);
+            assert!(split_rs.upper < rs.upper, "system {t}: {}", split_rs.upper);
+            let d = split_rs.destabilizing_delta.as_ref().expect("a point");
+            let a = spectral_abscissa(&sys.at_delta(d).unwrap()).unwrap();
+            assert!(a > 0.0, "system {t}: {d:?}: abscissa {a}");
+        }
+        // Points inside the certified box are stable.
+        for j in 0..200 {
+            let d: Vec<f64> = skychain_runtime::robust::sample_delta(k, 5, j)
+                .iter()
+                .map(|&x| 0.9999 * split_rs.lower * if j % 4 == 0 { x.signum() } else { x })
+                .collect();
+            let a = spectral_abscissa(&sys.at_delta(&d).unwrap()).unwrap();
+            assert!(a < 0.0, "system {t}: {d:?}: abscissa {a}");
+        }
+    }
+}

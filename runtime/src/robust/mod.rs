@@ -48,7 +48,7 @@ pub use channels::select_channels;
 pub use error::RobustError;
 pub use gradient::{GainAtDelta, gain_and_gradient};
 pub use montecarlo::{sample_delta, sample_map};
-pub use robstab::{RobstabOptions, RobustStability, robust_stability};
+pub use robstab::{MarginSplit, RobstabOptions, RobustStability, robust_stability};
 pub use scalings::{FULL_SCALING_LIMIT, ScalingStructure};
 pub use small::CMat;
 pub use split::{Band, SplitBound, SplitOptions, SubBox};

@@ -15,6 +15,16 @@
 //!   half-width 1, 0.1, 0.01, which reach worst points inside faces). The point reported is `(1 + ε) κ v`, checked to
 //!   have a closed-loop pole in the open right half-plane; its `‖·‖∞` is the upper bound and
 //!   `|Im|` of that pole the critical frequency.
+//! - **Branch and bound** (`split.max_boxes > 1`, MATLAB `robstab` does the same): the D,G
+//!   bound of many repeated real parameters over a wide box can be far above the real μ, so
+//!   the lower bound can be far below the upper one. The question asked of the margin is
+//!   then answered over the box `[−k_t, k_t]^n` with `k_t = min(1, upper / (1 + tolerance))`
+//!   (`1`: is the declared box robustly stable; below: the lower bound to within the
+//!   tolerance of the upper one): its capped certificate leaves the frequency bands where
+//!   the bound exceeds 1 to the partitions of [`super::split`], each sub-box certified over
+//!   its band. If every band's partition certifies μ < 1, no δ of that box puts a pole on
+//!   the imaginary axis, and the lower bound is `k_t`; a sub-box whose centre is unstable
+//!   is a destabilising point inside it, and becomes the upper bound.
 
 use rayon::prelude::*;
 
@@ -24,6 +34,7 @@ use super::kyp::Multiplier;
 use super::montecarlo::sample_delta;
 use super::scalings::{FrequencyBound, RealBlocks, ScalingPlan, ScalingStructure, rs_mu_upper};
 use super::small::CMat;
+use super::split::{SplitBound, SplitOptions, split_bound};
 use crate::freqresp::FrequencyEvaluator;
 use crate::scaling::equilibrate;
 use crate::uncertain::UncertainSystem;
@@ -50,6 +61,10 @@ pub struct RobstabOptions {
     pub max_intervals: usize,
     /// The D,G scalings of the μ bound (default [`ScalingStructure::Auto`]).
     pub scalings: ScalingStructure,
+    /// Branch and bound of the lower bound (default: none; see the module documentation):
+    /// `max_boxes` per frequency band, `tolerance` the relative gap to the upper bound at
+    /// which it is not tried.
+    pub split: SplitOptions,
 }
 
 impl Default for RobstabOptions {
@@ -63,6 +78,7 @@ impl Default for RobstabOptions {
             max_ratio: 100.0,
             max_intervals: 4000,
             scalings: ScalingStructure::Auto,
+            split: SplitOptions::default(),
         }
     }
 }
@@ -83,14 +99,60 @@ pub struct RobustStability {
     pub destabilizing_delta: Option<Vec<f64>>,
     /// The same in physical units (the parameter maps extrapolated beyond the range).
     pub destabilizing_physical: Option<Vec<f64>>,
-    /// The certificate of the lower bound (level `1/lower`, D,G scalings per interval).
+    /// The certificate of the whole box's lower bound (level `1/lower` unless the branch
+    /// and bound raised `lower`; D,G scalings per interval).
     pub certificate: Certificate,
+    /// The branch and bound, when one ran.
+    pub split: Option<MarginSplit>,
+}
+
+/// The branch and bound of the margin (see the module documentation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MarginSplit {
+    /// The scale `k_t` of the box it answered for, `[−k_t, k_t]^n`; the sub-boxes' corners
+    /// are normalised to that box (times `k_t`: δ of the declared box).
+    pub scale: f64,
+    /// Its certified μ bound over that box (`≤ 1`: robustly stable over it) and the
+    /// partitions of the frequency bands.
+    pub bound: SplitBound,
+}
+
+impl MarginSplit {
+    /// Whether the box `[−k_t, k_t]^n` is certified robustly stable.
+    pub fn certified(&self) -> bool {
+        self.bound.level <= 1.0 && self.bound.unstable_point.is_none()
+    }
 }
 
 struct RsProblem {
     plan: ScalingPlan,
     sys: StateSpace,
     ev: FrequencyEvaluator,
+}
+
+impl RsProblem {
+    /// The μ problem of `M₁₁` (the Δ channels only), equilibrated.
+    fn new(sys: &UncertainSystem, scalings: ScalingStructure) -> Result<Self, RobustError> {
+        let (m, q) = (sys.interconnection(), sys.nchannels());
+        let m11 = StateSpace::new(
+            m.a().to_owned(),
+            m.b().subcols(0, q).to_owned(),
+            m.c().subrows(0, q).to_owned(),
+            m.d().submatrix(0, 0, q, q).to_owned(),
+        )?;
+        let eq = equilibrate(&m11)?.system;
+        Ok(Self {
+            plan: ScalingPlan::new(RealBlocks::from_channels(sys.channels()), scalings),
+            ev: FrequencyEvaluator::new(&eq)?,
+            sys: eq,
+        })
+    }
+
+    /// The optimised per-frequency bound at ω (`+∞` when infinite).
+    fn bound_at(&self, omega: f64) -> Result<f64, RobustError> {
+        let b = self.bound(&self.response(omega)?, None, 0.0, f64::INFINITY)?;
+        Ok(b.map_or(f64::INFINITY, |b| b.value))
+    }
 }
 
 impl BoundProblem for RsProblem {
@@ -230,6 +292,14 @@ pub fn robust_stability(
             opts.margin, opts.verify_factor
         )));
     }
+    if opts.split.max_boxes == 0
+        || !(opts.split.tolerance >= 0.0 && opts.split.tolerance.is_finite())
+    {
+        return Err(RobustError::InvalidOption(format!(
+            "box splitting: at least 1 box and a non-negative tolerance, got {} and {}",
+            opts.split.max_boxes, opts.split.tolerance
+        )));
+    }
     let m = sys.interconnection();
     let abscissa = crate::analysis::spectral_abscissa(m)?;
     if abscissa >= 0.0 {
@@ -237,19 +307,7 @@ pub fn robust_stability(
     }
     let q = sys.nchannels();
     let k = sys.parameters().len();
-    // M₁₁: the Δ channels only, equilibrated.
-    let m11 = StateSpace::new(
-        m.a().to_owned(),
-        m.b().subcols(0, q).to_owned(),
-        m.c().subrows(0, q).to_owned(),
-        m.d().submatrix(0, 0, q, q).to_owned(),
-    )?;
-    let eq = equilibrate(&m11)?.system;
-    let problem = RsProblem {
-        plan: ScalingPlan::new(RealBlocks::from_channels(sys.channels()), opts.scalings),
-        ev: FrequencyEvaluator::new(&eq)?,
-        sys: eq,
-    };
+    let problem = RsProblem::new(sys, opts.scalings)?;
     let cert = certify(&problem, opts.margin, opts.max_intervals, 0.0, Sweep::FULL)?;
     let lower = if cert.level.is_finite() {
         1.0 / cert.level
@@ -265,10 +323,118 @@ pub fn robust_stability(
         destabilizing_delta: None,
         destabilizing_physical: None,
         certificate: cert,
+        split: None,
     };
     if q == 0 || !lower.is_finite() || k == 0 {
         return Ok(out);
     }
+    if let Some((point, w)) = destabilising_point(sys, opts, lower)? {
+        set_destabilising(sys, &mut out, point, w);
+    }
+    if opts.split.max_boxes > 1 {
+        split_margin(sys, opts, &mut out)?;
+    }
+    Ok(out)
+}
+
+/// Records a verified destabilising point `point` (normalised δ) whose rightmost pole has
+/// `|Im| = w` as the upper bound.
+fn set_destabilising(sys: &UncertainSystem, out: &mut RobustStability, point: Vec<f64>, w: f64) {
+    out.upper = point.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+    out.omega = w;
+    out.destabilizing_physical = Some(
+        sys.parameters()
+            .iter()
+            .zip(&point)
+            .map(|(p, &d)| p.to_physical(d))
+            .collect(),
+    );
+    out.destabilizing_delta = Some(point);
+}
+
+/// Below this the sub-boxes' per-frequency optimisations stop: the branch and bound only
+/// asks whether μ < 1.
+const SPLIT_FLOOR: f64 = 0.9;
+
+/// The branch and bound of the module documentation, raising `out.lower` to `k_t` or
+/// lowering `out.upper` to a sub-box centre found unstable.
+fn split_margin(
+    sys: &UncertainSystem,
+    opts: &RobstabOptions,
+    out: &mut RobustStability,
+) -> Result<(), RobustError> {
+    let target = if out.upper.is_finite() {
+        (out.upper / (1.0 + opts.split.tolerance)).min(1.0)
+    } else {
+        1.0
+    };
+    if out.lower >= target {
+        return Ok(());
+    }
+    let k = sys.parameters().len();
+    let boxed = if target < 1.0 {
+        sys.restricted(&vec![-target; k], &vec![target; k])?
+    } else {
+        sys.clone()
+    };
+    let certify_over = |s: &UncertainSystem, sweep: Sweep| -> Result<Certificate, RobustError> {
+        certify(
+            &RsProblem::new(s, opts.scalings)?,
+            opts.margin,
+            opts.max_intervals,
+            SPLIT_FLOOR,
+            sweep,
+        )
+    };
+    // A capped sweep that cannot get past a frequency leaves the margin as it was.
+    let root = match certify_over(
+        &boxed,
+        Sweep {
+            cap: 1.0,
+            ..Sweep::FULL
+        },
+    ) {
+        Err(RobustError::CertificationIncomplete { .. }) => return Ok(()),
+        other => other?,
+    };
+    let bound = split_bound(
+        &boxed,
+        1.0,
+        &root,
+        opts.split.max_boxes,
+        certify_over,
+        |s, omega| RsProblem::new(s, opts.scalings)?.bound_at(omega),
+    )?;
+    if let Some(centre) = &bound.unstable_point {
+        let point = scaled(centre, target);
+        if let Probe::Unstable(_, w) = probe(sys, &point)? {
+            set_destabilising(sys, out, point, w);
+        }
+    } else if bound.level <= 1.0 {
+        out.lower = out.lower.max(target);
+    }
+    out.split = Some(MarginSplit {
+        scale: target,
+        bound,
+    });
+    Ok(())
+}
+
+/// The shared test of a sub-box centre in [`super::split`]: the nominal of `sys` is
+/// unstable, with the tolerance of [`probe`].
+pub(crate) fn nominal_is_unstable(sys: &UncertainSystem) -> Result<bool, RobustError> {
+    let zero = vec![0.0; sys.parameters().len()];
+    Ok(matches!(probe(sys, &zero)?, Probe::Unstable(..)))
+}
+
+/// A verified destabilising point along the rays of the module documentation, from the
+/// certified lower bound `lower` outwards, with `|Im|` of its crossing pole.
+fn destabilising_point(
+    sys: &UncertainSystem,
+    opts: &RobstabOptions,
+    lower: f64,
+) -> Result<Option<(Vec<f64>, f64)>, RobustError> {
+    let k = sys.parameters().len();
     // Directions.
     let k0 = lower.max(1e-9);
     let cap = k0 * opts.max_ratio;
@@ -298,7 +464,7 @@ pub fn robust_stability(
             |acc, (i, &m)| if m < acc.1 { (i, m) } else { acc },
         );
     if !best.is_finite() {
-        return Ok(out);
+        return Ok(None);
     }
     let mut v = dirs[ibest].clone();
     let nv = v.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
@@ -344,7 +510,7 @@ pub fn robust_stability(
     let nv = v.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
     let crossing = ray_crossing(|k| probe(sys, &scaled(&v, k)), k0 / nv, 2.0 * best / nv)?;
     let Some((_, khi)) = crossing else {
-        return Ok(out);
+        return Ok(None);
     };
     let mut point = scaled(&v, khi * (1.0 + opts.verify_factor));
     let mut pole = probe(sys, &point)?;
@@ -353,19 +519,9 @@ pub fn robust_stability(
         pole = probe(sys, &point)?;
     }
     let Probe::Unstable(_, w) = pole else {
-        return Ok(out);
+        return Ok(None);
     };
-    out.upper = point.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
-    out.omega = w;
-    out.destabilizing_physical = Some(
-        sys.parameters()
-            .iter()
-            .zip(&point)
-            .map(|(p, &d)| p.to_physical(d))
-            .collect(),
-    );
-    out.destabilizing_delta = Some(point);
-    Ok(out)
+    Ok(Some((point, w)))
 }
 
 #[cfg(test)]

@@ -17,7 +17,9 @@
 //! sub-box is split in two halves along the parameter for which the larger of the halves'
 //! per-frequency bounds at its critical frequency is smallest (the widest on ties or when
 //! none is finite), and both halves are certified over the band. A sub-box whose centre is
-//! unstable ends the search: the box is not robustly stable, and the centre is the witness.
+//! unstable (a pole right of the imaginary axis by more than rounding, the test of
+//! [`super::robstab`]'s rays) ends the search: the box is not robustly stable, and the
+//! centre is the witness.
 
 use rayon::prelude::*;
 
@@ -228,12 +230,18 @@ where
         let mut children = Vec::with_capacity(2);
         for (lo, hi) in parts {
             let sub = sys.restricted(&lo, &hi)?;
-            let abscissa = crate::analysis::spectral_abscissa(sub.interconnection())?;
-            if abscissa >= 0.0 {
+            if super::robstab::nominal_is_unstable(&sub)? {
                 let centre = lo.iter().zip(&hi).map(|(a, b)| 0.5 * (a + b)).collect();
                 return Ok((band(boxes), Some(centre)));
             }
-            let certificate = certify_box(&sub, sweep)?;
+            // A sweep that cannot get past a frequency certifies nothing over the band:
+            // the sub-box is split further.
+            let certificate = match certify_box(&sub, sweep) {
+                Err(RobustError::CertificationIncomplete { omega, .. }) => {
+                    Certificate::infinite(omega)
+                }
+                other => other?,
+            };
             children.push(SubBox {
                 lo,
                 hi,
