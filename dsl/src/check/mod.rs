@@ -2,10 +2,10 @@
 //! imports, converts values to SI with their dimensions, checks ranges, signs, kinds and the
 //! signal graph, and reports every problem it finds as a [`Diagnostic`].
 //!
-//! Stages: [`load`] (files and imports), declaration collection (duplicates), then on-demand
-//! resolution of every declaration with cycle detection ([`values`] for numbers and
-//! parameters, [`mechanics`] for bodies, joints and gimbals, [`transfer`] for transfer
-//! functions and delays, [`signals`] for ports, connections and requirements).
+//! Stages: `load` (files and imports), declaration collection (duplicates), then on-demand
+//! resolution of every declaration with cycle detection (`values` for numbers and
+//! parameters, `mechanics` for bodies, joints and gimbals, `transfer` for transfer
+//! functions and delays, `signals` for ports, connections and requirements).
 
 pub mod interval;
 mod load;
