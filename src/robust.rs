@@ -492,8 +492,9 @@ pub fn run(args: &RobustArgs) -> Result<ExitCode, String> {
                 "not certified within the sub-box budget"
             };
             println!(
-                "  branch and bound over {} × the declared ranges: {outcome} ({} sub-boxes over {} band(s))",
+                "  branch and bound over {} × the declared ranges: {outcome} (μ bound {} over {} sub-boxes in {} band(s))",
                 bound_text(split.scale),
+                bound_text(b.level),
                 b.nboxes(),
                 b.bands.len()
             );

@@ -657,3 +657,25 @@ fn splitting_the_box_certifies_the_margin_or_finds_a_closer_instability() {
         }
     }
 }
+
+/// The abscissa ascent of `robstab`'s upper bound reaches a flutter tongue that the rays
+/// from the vertices miss: on this lightly damped system (widened so that the certified
+/// lower bound is 0.9) the rays alone gave a first destabilising point beyond 1.04, the
+/// branch and bound one at 0.995; the ascent gives one under 0.92, checked by its poles,
+/// with the lower bound still below it.
+#[test]
+fn the_abscissa_ascent_finds_a_flutter_tongue() {
+    let base = lightly_damped_system(11);
+    let scale = robust_stability(&base, &RobstabOptions::default()).unwrap().lower / 0.9;
+    let sys = widened(&base, scale);
+    let rs = robust_stability(&sys, &RobstabOptions::default()).unwrap();
+    assert!(
+        rs.lower <= rs.upper && rs.upper < 0.92,
+        "[{}, {}]",
+        rs.lower,
+        rs.upper
+    );
+    let d = rs.destabilizing_delta.as_ref().expect("a destabilising point");
+    let a = skychain_runtime::analysis::spectral_abscissa(&sys.at_delta(d).unwrap()).unwrap();
+    assert!(a > 0.0, "{d:?}: abscissa {a}");
+}

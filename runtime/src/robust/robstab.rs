@@ -12,7 +12,13 @@
 //!   located by bisection. Directions: the vertices of the box (all when `2^n` is at most
 //!   `max_vertices`, otherwise random ones) and seeded random ones; the best is then
 //!   improved coordinate by coordinate (golden sections over each `v_i` in brackets of
-//!   half-width 1, 0.1, 0.01, which reach worst points inside faces). The point reported is `(1 + ε) κ v`, checked to
+//!   half-width 1, 0.1, 0.01, which reach worst points inside faces). Rays miss the narrow
+//!   tongues where two lightly damped modes coalesce (flutter): the spectral abscissa
+//!   `α(δ)` of `F_u(M, Δ(δ))` is therefore also maximised over the box `[−κ, κ]^n`,
+//!   `κ = min(1, best ray)`, by projected gradient ascent from the points of largest `α`
+//!   among the rays' directions (gradient from the left and right eigenvectors of the
+//!   rightmost pole, see [`abscissa_and_gradient`]); an unstable point it reaches starts a
+//!   ray of its own. The point reported is `(1 + ε) κ v`, checked to
 //!   have a closed-loop pole in the open right half-plane; its `‖·‖∞` is the upper bound and
 //!   `|Im|` of that pole the critical frequency.
 //! - **Branch and bound** (`split.max_boxes > 1`, MATLAB `robstab` does the same): the D,G
@@ -39,6 +45,8 @@ use crate::freqresp::FrequencyEvaluator;
 use crate::scaling::equilibrate;
 use crate::uncertain::UncertainSystem;
 use crate::{LtiError, StateSpace};
+use faer::linalg::solvers::{PartialPivLu, Solve};
+use faer::{Mat, c64};
 
 /// Options of [`robust_stability`].
 #[derive(Debug, Clone, PartialEq)]
@@ -225,7 +233,7 @@ fn probe(sys: &UncertainSystem, delta: &[f64]) -> Result<Probe, RobustError> {
     };
     let worst = poles.iter().copied().max_by(|a, b| a.re.total_cmp(&b.re));
     Ok(match worst {
-        Some(z) if z.re > 1e-11 * z.norm() + MARGINAL => Probe::Unstable(z.re, z.im.abs()),
+        Some(z) if is_crossing(z) => Probe::Unstable(z.re, z.im.abs()),
         _ => Probe::Stable,
     })
 }
@@ -427,6 +435,132 @@ pub(crate) fn nominal_is_unstable(sys: &UncertainSystem) -> Result<bool, RobustE
     Ok(matches!(probe(sys, &zero)?, Probe::Unstable(..)))
 }
 
+/// Starting points of the abscissa ascent.
+const ASCENT_STARTS: usize = 8;
+
+/// Iterations of each abscissa ascent.
+const ASCENT_ITERATIONS: usize = 60;
+
+/// Whether a pole counts as unstable (the test of [`probe`]).
+fn is_crossing(z: c64) -> bool {
+    z.re > 1e-11 * z.norm() + MARGINAL
+}
+
+/// The spectral abscissa `α` of `F_u(M, Δ(δ))` and its gradient in δ, from the rightmost
+/// pole that is not a fixed mode at zero (`|λ| ≤` [`MARGINAL`]). With
+/// `A(δ) = A + B₁ Δ (I − D₁₁ Δ)⁻¹ C₁`,
+/// `∂A/∂δ_i = B₁ (I − Δ D₁₁)⁻¹ E_i (I − D₁₁ Δ)⁻¹ C₁` (`E_i` selects the channels of δ_i),
+/// and `∂λ = wᵀ ∂A x / (wᵀ x)` for the right and left eigenvectors `x`, `w` of the pole:
+/// `∂α/∂δ_i = Re Σ_{c ∈ δ_i} p_c q_c / (wᵀ x)` with `p = wᵀ B₁ (I − Δ D₁₁)⁻¹`,
+/// `q = (I − D₁₁ Δ)⁻¹ C₁ x`. `None` where the point cannot be evaluated (ill-posed, a
+/// decomposition failed, a defective pole) or every pole is a fixed zero.
+fn abscissa_and_gradient(
+    sys: &UncertainSystem,
+    delta: &[f64],
+) -> Result<Option<(f64, Vec<f64>)>, RobustError> {
+    let Ok(g) = sys.at_delta(delta) else {
+        return Ok(None);
+    };
+    let n = g.nstates();
+    let Ok((s, u)) = crate::eig::real_eigen(g.a(), "closed-loop A") else {
+        return Ok(None);
+    };
+    let Some(k) = (0..n).filter(|&i| s[i].norm() > MARGINAL).max_by(|&i, &j| {
+        s[i].re
+            .total_cmp(&s[j].re)
+            .then(s[i].im.total_cmp(&s[j].im))
+    }) else {
+        return Ok(None);
+    };
+    let lambda = s[k];
+    let Ok((st, ut)) = crate::eig::real_eigen(g.a().transpose(), "closed-loop Aᵀ") else {
+        return Ok(None);
+    };
+    let Some(kt) =
+        (0..n).min_by(|&i, &j| (st[i] - lambda).norm().total_cmp(&(st[j] - lambda).norm()))
+    else {
+        return Ok(None);
+    };
+    let (x, w) = (u.col(k), ut.col(kt));
+    let den: c64 = (0..n).map(|i| w[i] * x[i]).sum();
+    // A defective pole (orthogonal eigenvectors) or a NaN: no gradient.
+    if den.norm().is_nan() || den.norm() <= 1e-12 * w.norm_l2() * x.norm_l2() {
+        return Ok(None);
+    }
+    let m = sys.interconnection();
+    let q = sys.nchannels();
+    let dv = sys.delta_block(delta)?;
+    let d11 = m.d().submatrix(0, 0, q, q);
+    // q = (I − D₁₁Δ)⁻¹ C₁x and pᵀ = (I − ΔD₁₁)⁻ᵀ B₁ᵀw = (I − D₁₁ᵀΔ)⁻¹ B₁ᵀw, complex right
+    // sides solved as two real ones.
+    let eye = |i: usize, j: usize| f64::from(u8::from(i == j));
+    let lu_q = Mat::from_fn(q, q, |i, j| eye(i, j) - d11[(i, j)] * dv[(j, j)]).partial_piv_lu();
+    let lu_p = Mat::from_fn(q, q, |i, j| eye(i, j) - d11[(j, i)] * dv[(j, j)]).partial_piv_lu();
+    let c1x: Vec<c64> = (0..q)
+        .map(|c| (0..n).map(|i| x[i] * m.c()[(c, i)]).sum())
+        .collect();
+    let wb1: Vec<c64> = (0..q)
+        .map(|c| (0..n).map(|i| w[i] * m.b()[(i, c)]).sum())
+        .collect();
+    let solve = |lu: &PartialPivLu<f64>, r: &[c64]| -> Vec<c64> {
+        let re = lu.solve(Mat::from_fn(q, 1, |i, _| r[i].re));
+        let im = lu.solve(Mat::from_fn(q, 1, |i, _| r[i].im));
+        (0..q).map(|i| c64::new(re[(i, 0)], im[(i, 0)])).collect()
+    };
+    let qv = solve(&lu_q, &c1x);
+    let pv = solve(&lu_p, &wb1);
+    let mut grad = vec![0.0; sys.parameters().len()];
+    for (c, &i) in sys.channels().iter().enumerate() {
+        grad[i] += (pv[c] * qv[c] / den).re;
+    }
+    if grad.iter().any(|g| !g.is_finite()) || !lambda.re.is_finite() {
+        return Ok(None);
+    }
+    Ok(Some((lambda.re, grad)))
+}
+
+/// Projected gradient ascent of the spectral abscissa over `[−κ, κ]^n` from `start`: the
+/// first point whose rightmost pole is a crossing, or `None` when the ascent stalls first.
+fn ascend_abscissa(
+    sys: &UncertainSystem,
+    start: Vec<f64>,
+    kappa: f64,
+) -> Result<Option<Vec<f64>>, RobustError> {
+    let clamp =
+        |x: Vec<f64>| -> Vec<f64> { x.into_iter().map(|v| v.clamp(-kappa, kappa)).collect() };
+    let mut x = clamp(start);
+    let Some((mut a, mut g)) = abscissa_and_gradient(sys, &x)? else {
+        return Ok(None);
+    };
+    let mut t = 0.1 * kappa;
+    for _ in 0..ASCENT_ITERATIONS {
+        if a > 0.0 && matches!(probe(sys, &x)?, Probe::Unstable(..)) {
+            return Ok(Some(x));
+        }
+        let gn = g.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        if gn == 0.0 {
+            break;
+        }
+        let mut moved = false;
+        while t > 1e-9 * kappa {
+            let y = clamp(x.iter().zip(&g).map(|(xi, gi)| xi + t * gi / gn).collect());
+            match abscissa_and_gradient(sys, &y)? {
+                Some((ay, gy)) if ay > a => {
+                    (x, a, g) = (y, ay, gy);
+                    t = (2.0 * t).min(kappa);
+                    moved = true;
+                    break;
+                }
+                _ => t /= 3.0,
+            }
+        }
+        if !moved {
+            break;
+        }
+    }
+    Ok((a > 0.0 && matches!(probe(sys, &x)?, Probe::Unstable(..))).then_some(x))
+}
+
 /// A verified destabilising point along the rays of the module documentation, from the
 /// certified lower bound `lower` outwards, with `|Im|` of its crossing pole.
 fn destabilising_point(
@@ -469,6 +603,34 @@ fn destabilising_point(
     let mut v = dirs[ibest].clone();
     let nv = v.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
     v.iter_mut().for_each(|x| *x /= nv);
+    // Abscissa ascent inside [−κ, κ]^n (module documentation).
+    let kappa = best.min(1.0);
+    if kappa > k0 {
+        let mut starts: Vec<(f64, Vec<f64>)> = dirs
+            .par_iter()
+            .map(|d| {
+                let nd = d.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+                let x = scaled(d, kappa / nd);
+                let a = abscissa_and_gradient(sys, &x)?.map_or(f64::NEG_INFINITY, |(a, _)| a);
+                Ok((a, x))
+            })
+            .collect::<Result<_, RobustError>>()?;
+        starts.sort_by(|a, b| b.0.total_cmp(&a.0));
+        starts.truncate(ASCENT_STARTS);
+        let reached: Vec<Option<Vec<f64>>> = starts
+            .par_iter()
+            .map(|(_, x)| ascend_abscissa(sys, x.clone(), kappa))
+            .collect::<Result<_, _>>()?;
+        for x in reached.into_iter().flatten() {
+            // The ray through x, scanned up to x itself (unstable).
+            let nx = x.iter().fold(0.0_f64, |a, y| a.max(y.abs()));
+            let m = ray_margin(sys, &x, k0, nx)?;
+            if m < best {
+                best = m;
+                v = x.iter().map(|y| y / nx).collect();
+            }
+        }
+    }
     // Coordinate refinement (golden section on each v_i in a shrinking bracket around its
     // value), for few parameters.
     if k <= 12 {
@@ -590,6 +752,62 @@ mod tests {
         let sys = UncertainSystem::new(m, vec![p], vec![0]).unwrap();
         assert_eq!(probe(&sys, &[0.3]).unwrap(), Probe::Stable);
         assert!(matches!(probe(&sys, &[0.5005]).unwrap(), Probe::Unstable(re, _) if re > 9e-4));
+    }
+
+    /// Two coupled oscillators (ω ≈ 1 and 1.3 rad/s, ζ ≈ 0.02) with three Δ channels (the
+    /// first parameter twice) and a non-zero `D₁₁`: the abscissa gradient agrees with
+    /// central differences of the poles.
+    #[test]
+    fn the_abscissa_gradient_matches_finite_differences() {
+        use faer::Mat;
+        let a = Mat::from_fn(4, 4, |i, j| match (i, j) {
+            (0, 2) | (1, 3) => 1.0,
+            (2, 0) => -1.0,
+            (3, 1) => -1.69,
+            (2, 2) => -0.04,
+            (3, 3) => -0.05,
+            (2, 1) | (3, 0) => 0.1,
+            _ => 0.0,
+        });
+        let b = Mat::from_fn(4, 3, |i, j| {
+            if i >= 2 {
+                0.3 + 0.2 * (i + j) as f64 * if j == 1 { -1.0 } else { 1.0 }
+            } else {
+                0.0
+            }
+        });
+        let c = Mat::from_fn(3, 4, |i, j| 0.25 * ((i * 4 + j) % 5) as f64 - 0.4);
+        let d = Mat::from_fn(3, 3, |i, j| {
+            0.1 * (i as f64 - j as f64) + if i == j { 0.05 } else { 0.0 }
+        });
+        let m = StateSpace::new(a, b, c, d).unwrap();
+        let p = |name: &str| crate::uncertain::UncertainParameter {
+            name: name.into(),
+            unit: String::new(),
+            nominal: 1.0,
+            lower: 0.5,
+            upper: 1.5,
+            angle: false,
+        };
+        let sys = UncertainSystem::new(m, vec![p("a"), p("b")], vec![0, 0, 1]).unwrap();
+        for delta in [[0.3, -0.4], [-0.7, 0.2], [0.5, 0.6]] {
+            let (alpha, grad) = abscissa_and_gradient(&sys, &delta).unwrap().unwrap();
+            let at =
+                |d: &[f64]| crate::analysis::spectral_abscissa(&sys.at_delta(d).unwrap()).unwrap();
+            assert!((alpha - at(&delta)).abs() < 1e-12, "{alpha}");
+            for i in 0..2 {
+                let h = 1e-6;
+                let (mut up, mut dn) = (delta, delta);
+                up[i] += h;
+                dn[i] -= h;
+                let fd = (at(&up) - at(&dn)) / (2.0 * h);
+                assert!(
+                    (grad[i] - fd).abs() <= 1e-6 * (1.0 + fd.abs()),
+                    "δ = {delta:?}, ∂α/∂δ_{i}: {} vs {fd}",
+                    grad[i]
+                );
+            }
+        }
     }
 
     #[test]
