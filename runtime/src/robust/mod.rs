@@ -9,8 +9,10 @@
 //!   analytic δ-gradient ([`gradient`]), upper bound by mixed-μ D,G scalings certified over
 //!   frequency intervals;
 //! - [`split`]: branch and bound over the parameter box, for tighter certified bounds;
-//! - [`robstab`]: the robust stability margin `k_max`, lower bound by certified mixed-μ, upper
-//!   bound by a destabilising parameter point verified by the closed-loop poles;
+//! - [`robstab`]: the robust stability margin `k_max`, lower bound by certified mixed-μ
+//!   (optionally branch and bound over the declared box), upper bound by a destabilising
+//!   parameter point (rays, spectral-abscissa ascent, unstable sub-box centres) verified by
+//!   the closed-loop poles;
 //! - the building blocks: [`scalings`] (D,G scalings and the per-frequency bound
 //!   optimisers), [`kyp`] (a constant multiplier and the imaginary-axis eigenvalues of its
 //!   Hamiltonian), [`certificate`] (the frequency-interval certificate and its sweep), and
