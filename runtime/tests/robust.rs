@@ -666,7 +666,10 @@ fn splitting_the_box_certifies_the_margin_or_finds_a_closer_instability() {
 #[test]
 fn the_abscissa_ascent_finds_a_flutter_tongue() {
     let base = lightly_damped_system(11);
-    let scale = robust_stability(&base, &RobstabOptions::default()).unwrap().lower / 0.9;
+    let scale = robust_stability(&base, &RobstabOptions::default())
+        .unwrap()
+        .lower
+        / 0.9;
     let sys = widened(&base, scale);
     let rs = robust_stability(&sys, &RobstabOptions::default()).unwrap();
     assert!(
@@ -675,7 +678,10 @@ fn the_abscissa_ascent_finds_a_flutter_tongue() {
         rs.lower,
         rs.upper
     );
-    let d = rs.destabilizing_delta.as_ref().expect("a destabilising point");
+    let d = rs
+        .destabilizing_delta
+        .as_ref()
+        .expect("a destabilising point");
     let a = skychain_runtime::analysis::spectral_abscissa(&sys.at_delta(d).unwrap()).unwrap();
     assert!(a > 0.0, "{d:?}: abscissa {a}");
 }

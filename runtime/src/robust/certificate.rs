@@ -485,7 +485,8 @@ fn scan_gap<P: BoundProblem>(
 }
 
 /// Cuts `(lo, hi) ∋ w0` at the first spot frequency (64 on each side, geometric) where
-/// `Φ` is not negative definite.
+/// `Φ` is not negative definite. The spots of a side are checked in parallel and the first
+/// failure in their order is kept: the same cut as a sequential scan.
 fn spot_check<P: BoundProblem>(
     problem: &P,
     mult: &Multiplier,
@@ -494,31 +495,30 @@ fn spot_check<P: BoundProblem>(
     hi: f64,
 ) -> Result<(f64, f64), RobustError> {
     const SPOTS: usize = 64;
+    // The first of `ws` (in order) where Φ is not negative definite.
+    let first_failure = |ws: Vec<f64>| -> Result<Option<f64>, RobustError> {
+        let fails: Vec<bool> = ws
+            .par_iter()
+            .map(|&w| Ok(!is_negative_definite(&mult.phi(&problem.response(w)?))))
+            .collect::<Result<_, RobustError>>()?;
+        Ok(ws.iter().zip(&fails).find(|(_, f)| **f).map(|(w, _)| *w))
+    };
     let base = if w0 > 0.0 { w0 } else { 1e-6 };
     let top = if hi.is_finite() { hi } else { base * 1e8 };
-    let mut new_hi = hi;
-    for i in 1..=SPOTS {
-        let w = base * (top / base).powf(i as f64 / (SPOTS + 1) as f64);
-        if w <= w0 || w >= new_hi {
-            continue;
-        }
-        if !is_negative_definite(&mult.phi(&problem.response(w)?)) {
-            new_hi = w;
-            break;
-        }
-    }
+    let above: Vec<f64> = (1..=SPOTS)
+        .map(|i| base * (top / base).powf(i as f64 / (SPOTS + 1) as f64))
+        .filter(|&w| w > w0 && w < hi)
+        .collect();
+    let new_hi = first_failure(above)?.unwrap_or(hi);
     let mut new_lo = lo;
     if w0 > 0.0 {
         let bottom = if lo > 0.0 { lo } else { w0 * 1e-8 };
-        for i in 1..=SPOTS {
-            let w = w0 * (bottom / w0).powf(i as f64 / (SPOTS + 1) as f64);
-            if w >= w0 || w <= new_lo {
-                continue;
-            }
-            if !is_negative_definite(&mult.phi(&problem.response(w)?)) {
-                new_lo = w;
-                break;
-            }
+        let below: Vec<f64> = (1..=SPOTS)
+            .map(|i| w0 * (bottom / w0).powf(i as f64 / (SPOTS + 1) as f64))
+            .filter(|&w| w < w0 && w > lo)
+            .collect();
+        if let Some(w) = first_failure(below)? {
+            new_lo = w;
         }
         if lo <= 0.0 && new_lo == lo && !is_negative_definite(&mult.phi(&problem.response(0.0)?)) {
             new_lo = 0.0_f64.max(w0 * 1e-8);
