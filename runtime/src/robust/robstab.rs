@@ -597,9 +597,6 @@ fn destabilising_point(
             (0, f64::INFINITY),
             |acc, (i, &m)| if m < acc.1 { (i, m) } else { acc },
         );
-    if !best.is_finite() {
-        return Ok(None);
-    }
     let mut v = dirs[ibest].clone();
     let nv = v.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
     v.iter_mut().for_each(|x| *x /= nv);
@@ -630,6 +627,10 @@ fn destabilising_point(
                 v = x.iter().map(|y| y / nx).collect();
             }
         }
+    }
+    // No ray and no ascent found a crossing.
+    if !best.is_finite() {
+        return Ok(None);
     }
     // Coordinate refinement (golden section on each v_i in a shrinking bracket around its
     // value), for few parameters.
