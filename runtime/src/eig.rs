@@ -131,6 +131,50 @@ pub fn real_eigen(a: MatRef<'_, f64>, context: &str) -> Result<(Vec<c64>, Mat<c6
     Ok((values, v))
 }
 
+/// One eigenvalue `λ` of a real square matrix `A` with its right eigenvector `x`
+/// (`A x = λ x`), its left eigenvector `w` (`wᵀ A = λ wᵀ`: the eigenvector of `Aᵀ` whose
+/// eigenvalue is nearest `λ`) and `wᵀ x`, near zero for a defective eigenvalue. So
+/// `∂λ = wᵀ ∂A x / (wᵀ x)`.
+#[derive(Debug, Clone)]
+pub struct EigenTriple {
+    /// The eigenvalue `λ`.
+    pub value: c64,
+    /// The right eigenvector `x`.
+    pub right: faer::Col<c64>,
+    /// The left eigenvector `w`.
+    pub left: faer::Col<c64>,
+    /// `wᵀ x` (no conjugation).
+    pub dot: c64,
+}
+
+/// The eigenvalue of `a` that `pick` chooses from all of them (by index; `None`: none), as
+/// an [`EigenTriple`]. `context` names the matrix in the error.
+pub fn eigen_triple(
+    a: MatRef<'_, f64>,
+    context: &str,
+    pick: impl FnOnce(&[c64]) -> Option<usize>,
+) -> Result<Option<EigenTriple>, LtiError> {
+    let (s, u) = real_eigen(a, context)?;
+    let Some(k) = pick(&s) else {
+        return Ok(None);
+    };
+    let value = s[k];
+    let (st, ut) = real_eigen(a.transpose(), context)?;
+    let Some(kt) =
+        (0..st.len()).min_by(|&i, &j| (st[i] - value).norm().total_cmp(&(st[j] - value).norm()))
+    else {
+        return Ok(None);
+    };
+    let (right, left) = (u.col(k).to_owned(), ut.col(kt).to_owned());
+    let dot = (0..right.nrows()).map(|i| left[i] * right[i]).sum();
+    Ok(Some(EigenTriple {
+        value,
+        right,
+        left,
+        dot,
+    }))
+}
+
 /// Eigenvalues of a complex square matrix. `context` names the matrix in the error.
 pub fn complex_eigenvalues(a: MatRef<'_, c64>, context: &str) -> Result<Vec<c64>, LtiError> {
     let n = a.nrows();

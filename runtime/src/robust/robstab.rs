@@ -462,27 +462,19 @@ fn abscissa_and_gradient(
         return Ok(None);
     };
     let n = g.nstates();
-    let Ok((s, u)) = crate::eig::real_eigen(g.a(), "closed-loop A") else {
+    let pick = |s: &[c64]| {
+        (0..s.len())
+            .filter(|&i| s[i].norm() > MARGINAL)
+            .max_by(|&i, &j| {
+                s[i].re
+                    .total_cmp(&s[j].re)
+                    .then(s[i].im.total_cmp(&s[j].im))
+            })
+    };
+    let Ok(Some(t)) = crate::eig::eigen_triple(g.a(), "closed-loop A", pick) else {
         return Ok(None);
     };
-    let Some(k) = (0..n).filter(|&i| s[i].norm() > MARGINAL).max_by(|&i, &j| {
-        s[i].re
-            .total_cmp(&s[j].re)
-            .then(s[i].im.total_cmp(&s[j].im))
-    }) else {
-        return Ok(None);
-    };
-    let lambda = s[k];
-    let Ok((st, ut)) = crate::eig::real_eigen(g.a().transpose(), "closed-loop Aᵀ") else {
-        return Ok(None);
-    };
-    let Some(kt) =
-        (0..n).min_by(|&i, &j| (st[i] - lambda).norm().total_cmp(&(st[j] - lambda).norm()))
-    else {
-        return Ok(None);
-    };
-    let (x, w) = (u.col(k), ut.col(kt));
-    let den: c64 = (0..n).map(|i| w[i] * x[i]).sum();
+    let (lambda, x, w, den) = (t.value, &t.right, &t.left, t.dot);
     // A defective pole (orthogonal eigenvectors) or a NaN: no gradient.
     if den.norm().is_nan() || den.norm() <= 1e-12 * w.norm_l2() * x.norm_l2() {
         return Ok(None);

@@ -119,34 +119,23 @@ fn abscissa_with_gradient_skipping(
     skip_zero: bool,
 ) -> Result<(f64, Mat<f64>), SynthesisError> {
     let n = a.nrows();
-    let (s, u) = crate::eig::real_eigen(a, "closed-loop A")?;
-    let all: Vec<c64> = s.clone();
-    let scale = modulus_scale(&all);
-    let candidates: Vec<usize> = (0..n)
-        .filter(|&i| !skipped(s[i], skip_zero, scale))
-        .collect();
-    if candidates.is_empty() && n > 0 {
+    let pick = |s: &[c64]| {
+        let scale = modulus_scale(s);
+        (0..s.len())
+            .filter(|&i| !skipped(s[i], skip_zero, scale))
+            .max_by(|&i, &j| {
+                s[i].re
+                    .total_cmp(&s[j].re)
+                    .then(s[i].im.total_cmp(&s[j].im))
+            })
+    };
+    if n == 0 {
+        return Err(eig_err("empty matrix"));
+    }
+    let Some(t) = crate::eig::eigen_triple(a, "closed-loop A", pick)? else {
         return Ok((f64::NEG_INFINITY, Mat::zeros(n, n)));
-    }
-    let k = candidates
-        .into_iter()
-        .max_by(|&i, &j| {
-            s[i].re
-                .total_cmp(&s[j].re)
-                .then(s[i].im.total_cmp(&s[j].im))
-        })
-        .ok_or_else(|| eig_err("empty matrix"))?;
-    let lambda = s[k];
-    let x: Col<c64> = u.col(k).to_owned();
-    let (st, ut) = crate::eig::real_eigen(a.transpose(), "closed-loop Aᵀ")?;
-    let kt = (0..n)
-        .min_by(|&i, &j| (st[i] - lambda).norm().total_cmp(&(st[j] - lambda).norm()))
-        .ok_or_else(|| eig_err("empty matrix"))?;
-    let w: Col<c64> = ut.col(kt).to_owned();
-    let mut den = c64::new(0.0, 0.0);
-    for i in 0..n {
-        den += w[i] * x[i];
-    }
+    };
+    let (x, w, den) = (&t.right, &t.left, t.dot);
     let scale = w.norm_l2() * x.norm_l2();
     if den.norm().is_nan() || den.norm() <= 1e-300 * scale.max(1.0) {
         return Err(eig_err(
@@ -154,7 +143,7 @@ fn abscissa_with_gradient_skipping(
         ));
     }
     let g = Mat::from_fn(n, n, |i, j| (w[i] * x[j] / den).re);
-    Ok((lambda.re, g))
+    Ok((t.value.re, g))
 }
 
 impl ClosedLoop {
