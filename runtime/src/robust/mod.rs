@@ -12,7 +12,7 @@
 //! - [`robstab`]: the robust stability margin `k_max`, lower bound by certified mixed-μ
 //!   (optionally branch and bound over the declared box), upper bound by a destabilising
 //!   parameter point (rays, spectral-abscissa ascent, unstable sub-box centres) verified by
-//!   the closed-loop poles;
+//!   the closed-loop poles ([`destabilise`]: the probes, rays and abscissa ascent);
 //! - the building blocks: [`scalings`] (D,G scalings and the per-frequency bound
 //!   optimisers), [`kyp`] (a constant multiplier and the imaginary-axis eigenvalues of its
 //!   Hamiltonian), [`certificate`] (the frequency-interval certificate and its sweep), and
@@ -34,6 +34,7 @@
 pub mod certificate;
 pub mod channels;
 mod descent;
+pub mod destabilise;
 pub mod error;
 pub mod gradient;
 pub mod kyp;

@@ -18,7 +18,7 @@
 //! per-frequency bounds at its critical frequency is smallest (the widest on ties or when
 //! none is finite), and both halves are certified over the band. A sub-box whose centre is
 //! unstable (a pole right of the imaginary axis by more than rounding, the test of
-//! [`super::robstab`]'s rays) ends the search: the box is not robustly stable, and the
+//! [`super::destabilise`]'s rays) ends the search: the box is not robustly stable, and the
 //! centre is the witness.
 
 use rayon::prelude::*;
@@ -230,7 +230,7 @@ where
         let mut children = Vec::with_capacity(2);
         for (lo, hi) in parts {
             let sub = sys.restricted(&lo, &hi)?;
-            if super::robstab::nominal_is_unstable(&sub)? {
+            if super::destabilise::nominal_is_unstable(&sub)? {
                 let centre = lo.iter().zip(&hi).map(|(a, b)| 0.5 * (a + b)).collect();
                 return Ok((band(boxes), Some(centre)));
             }
