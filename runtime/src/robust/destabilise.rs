@@ -8,7 +8,7 @@ use faer::{Mat, c64};
 use rayon::prelude::*;
 
 use super::RobustError;
-use super::montecarlo::sample_delta;
+use super::montecarlo::{box_vertices, sample_delta};
 use super::robstab::RobstabOptions;
 use crate::LtiError;
 use crate::uncertain::UncertainSystem;
@@ -252,20 +252,7 @@ pub(super) fn destabilising_point(
     let k0 = lower.max(1e-9);
     let cap = k0 * opts.max_ratio;
     let mut dirs: Vec<Vec<f64>> = Vec::new();
-    if k < 63 && (1u64 << k) as usize <= opts.max_vertices {
-        dirs.extend((0..1u64 << k).map(|b| {
-            (0..k)
-                .map(|i| if (b >> i) & 1 == 1 { 1.0 } else { -1.0 })
-                .collect()
-        }));
-    } else {
-        dirs.extend((0..opts.max_vertices).map(|i| {
-            sample_delta(k, opts.seed ^ 0xd1_5ab1e, i)
-                .iter()
-                .map(|&d| if d >= 0.0 { 1.0 } else { -1.0 })
-                .collect()
-        }));
-    }
+    dirs.extend(box_vertices(k, opts.max_vertices, opts.seed ^ 0xd1_5ab1e));
     dirs.extend((0..opts.random_directions).map(|i| sample_delta(k, opts.seed, i)));
     let margins: Vec<f64> = dirs
         .par_iter()

@@ -13,6 +13,27 @@ use rayon::prelude::*;
 
 use crate::uncertain::UncertainSystem;
 
+/// Vertices of `[−1, 1]^k` to start searches from: all `2^k` of them (in binary order, bit
+/// `i` set for `δ_i = +1`) when that is at most `max`, otherwise `max` of them drawn as the
+/// signs of [`sample_delta`] of seed `seed`.
+pub(crate) fn box_vertices(k: usize, max: usize, seed: u64) -> Vec<Vec<f64>> {
+    let sign = |b: bool| if b { 1.0 } else { -1.0 };
+    if k < 63 && (1u64 << k) as usize <= max {
+        (0..1u64 << k)
+            .map(|b| (0..k).map(|i| sign((b >> i) & 1 == 1)).collect())
+            .collect()
+    } else {
+        (0..max)
+            .map(|i| {
+                sample_delta(k, seed, i)
+                    .iter()
+                    .map(|&d| sign(d >= 0.0))
+                    .collect()
+            })
+            .collect()
+    }
+}
+
 /// Sample `index` of seed `seed`: `k` values uniform on `[−1, 1]`.
 pub fn sample_delta(k: usize, seed: u64, index: usize) -> Vec<f64> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);

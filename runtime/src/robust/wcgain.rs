@@ -17,7 +17,7 @@ use super::RobustError;
 use super::certificate::{BoundProblem, Certificate, Sweep, certify};
 use super::gradient::DeltaGain;
 use super::kyp::Multiplier;
-use super::montecarlo::sample_delta;
+use super::montecarlo::{box_vertices, sample_delta};
 use super::scalings::{FrequencyBound, RealBlocks, ScalingPlan, ScalingStructure, wc_gain_upper};
 use super::small::CMat;
 use super::split::{SplitBound, SplitOptions, split_bound};
@@ -146,12 +146,6 @@ impl BoundProblem for WcProblem {
     }
 }
 
-fn vertex(k: usize, bits: u64) -> Vec<f64> {
-    (0..k)
-        .map(|i| if (bits >> i) & 1 == 1 { 1.0 } else { -1.0 })
-        .collect()
-}
-
 /// Projected gradient ascent of the gain on the box from `x0` (value `f0`).
 fn ascend(
     dg: &DeltaGain<'_>,
@@ -234,16 +228,7 @@ pub fn worst_case_gain(
     let dg = DeltaGain::new(sys)?;
     let mut starts: Vec<Vec<f64>> = vec![vec![0.0; k]];
     if k > 0 {
-        if k < 63 && (1u64 << k) as usize <= opts.max_vertices {
-            starts.extend((0..1u64 << k).map(|b| vertex(k, b)));
-        } else {
-            starts.extend((0..opts.max_vertices).map(|i| {
-                sample_delta(k, opts.seed ^ 0x5eed_7e57, i)
-                    .iter()
-                    .map(|&d| if d >= 0.0 { 1.0 } else { -1.0 })
-                    .collect()
-            }));
-        }
+        starts.extend(box_vertices(k, opts.max_vertices, opts.seed ^ 0x5eed_7e57));
         starts.extend((0..opts.random_starts).map(|i| sample_delta(k, opts.seed, i)));
         if let Some(p) = &opts.previous_worst {
             if p.len() != k {
