@@ -685,3 +685,42 @@ fn the_abscissa_ascent_finds_a_flutter_tongue() {
     let a = skychain_runtime::analysis::spectral_abscissa(&sys.at_delta(d).unwrap()).unwrap();
     assert!(a > 0.0, "{d:?}: abscissa {a}");
 }
+
+/// The robust tuning's stability search (`unstable_points_in_box`, κ = 1) on the widened
+/// draw 11: the box's vertices and 64 seeded samples are all stable (the tongue is
+/// narrow), and the ascent from them reaches points of the box whose closed loop has a
+/// right-half-plane pole.
+#[test]
+fn the_ascent_from_stable_samples_reaches_an_unstable_point_of_the_box() {
+    use skychain_runtime::robust::{sample_delta, unstable_points_in_box};
+    let base = lightly_damped_system(11);
+    let scale = robust_stability(&base, &RobstabOptions::default())
+        .unwrap()
+        .lower
+        / 0.9;
+    let sys = widened(&base, scale);
+    let k = sys.parameters().len();
+    let abscissa = |d: &[f64]| {
+        skychain_runtime::analysis::spectral_abscissa(&sys.at_delta(d).unwrap()).unwrap()
+    };
+    let mut starts: Vec<Vec<f64>> = (0..1usize << k)
+        .map(|b| {
+            (0..k)
+                .map(|i| if (b >> i) & 1 == 1 { 1.0 } else { -1.0 })
+                .collect()
+        })
+        .collect();
+    starts.extend((0..64).map(|i| sample_delta(k, 3, i)));
+    for d in &starts {
+        assert!(
+            abscissa(d) < 0.0,
+            "{d:?} is unstable: the test needs stable starts"
+        );
+    }
+    let found = unstable_points_in_box(&sys, &starts, 1.0).unwrap();
+    assert!(!found.is_empty(), "no unstable point reached");
+    for d in &found {
+        assert!(d.iter().all(|x| x.abs() <= 1.0), "{d:?} outside the box");
+        assert!(abscissa(d) > 0.0, "{d:?}: abscissa {}", abscissa(d));
+    }
+}

@@ -240,6 +240,37 @@ fn ascend_abscissa(
     Ok((a > 0.0 && matches!(probe(sys, &x)?, Probe::Unstable(..))).then_some(x))
 }
 
+/// The unstable points the abscissa ascent over `[−κ, κ]^n` reaches from the
+/// [`ASCENT_STARTS`] candidates of largest spectral abscissa (each clamped to the box; ties
+/// and order as given), one ascent per start, in parallel: each point returned has a
+/// closed-loop pole in the open right half-plane (the test of the rays), in the order of
+/// its start's abscissa. Empty when every ascent stalls on stable points. The robust
+/// tuning's worst-case search calls it with `κ = 1` on its sampled points, where sampling
+/// and coordinate moves miss the narrow tongues of the box in which two lightly damped
+/// modes coalesce.
+pub fn unstable_points_in_box(
+    sys: &UncertainSystem,
+    candidates: &[Vec<f64>],
+    kappa: f64,
+) -> Result<Vec<Vec<f64>>, RobustError> {
+    let mut starts: Vec<(f64, Vec<f64>)> = candidates
+        .par_iter()
+        .map(|d| {
+            let x: Vec<f64> = d.iter().map(|v| v.clamp(-kappa, kappa)).collect();
+            let a = abscissa_and_gradient(sys, &x)?.map_or(f64::NEG_INFINITY, |(a, _)| a);
+            Ok((a, x))
+        })
+        .collect::<Result<_, RobustError>>()?;
+    // A stable sort keeps the given order among equal abscissas (deterministic).
+    starts.sort_by(|a, b| b.0.total_cmp(&a.0));
+    starts.truncate(ASCENT_STARTS);
+    let reached: Vec<Option<Vec<f64>>> = starts
+        .par_iter()
+        .map(|(_, x)| ascend_abscissa(sys, x.clone(), kappa))
+        .collect::<Result<_, _>>()?;
+    Ok(reached.into_iter().flatten().collect())
+}
+
 /// A verified destabilising point along the rays of the module documentation, from the
 /// certified lower bound `lower` outwards, with `|Im|` of its crossing pole.
 pub(super) fn destabilising_point(
@@ -269,22 +300,14 @@ pub(super) fn destabilising_point(
     // Abscissa ascent inside [−κ, κ]^n (module documentation).
     let kappa = best.min(1.0);
     if kappa > k0 {
-        let mut starts: Vec<(f64, Vec<f64>)> = dirs
-            .par_iter()
+        let starts: Vec<Vec<f64>> = dirs
+            .iter()
             .map(|d| {
                 let nd = d.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
-                let x = scaled(d, kappa / nd);
-                let a = abscissa_and_gradient(sys, &x)?.map_or(f64::NEG_INFINITY, |(a, _)| a);
-                Ok((a, x))
+                scaled(d, kappa / nd)
             })
-            .collect::<Result<_, RobustError>>()?;
-        starts.sort_by(|a, b| b.0.total_cmp(&a.0));
-        starts.truncate(ASCENT_STARTS);
-        let reached: Vec<Option<Vec<f64>>> = starts
-            .par_iter()
-            .map(|(_, x)| ascend_abscissa(sys, x.clone(), kappa))
-            .collect::<Result<_, _>>()?;
-        for x in reached.into_iter().flatten() {
+            .collect();
+        for x in unstable_points_in_box(sys, &starts, kappa)? {
             // The ray through x, scanned up to x itself (unstable).
             let nx = x.iter().fold(0.0_f64, |a, y| a.max(y.abs()));
             let m = ray_margin(sys, &x, k0, nx)?;

@@ -48,6 +48,7 @@ mod small;
 
 pub use certificate::{Gap, Sweep};
 pub use channels::select_channels;
+pub use destabilise::unstable_points_in_box;
 pub use error::RobustError;
 pub use gradient::{GainAtDelta, gain_and_gradient};
 pub use montecarlo::{sample_delta, sample_map};
