@@ -60,7 +60,7 @@ pub(crate) trait BoundProblem: Sync {
         warm: Option<&[f64]>,
         target: f64,
         abandon: f64,
-    ) -> Result<Option<super::scalings::FrequencyBound>, RobustError>;
+    ) -> Result<Option<super::bounds::FrequencyBound>, RobustError>;
     /// The multiplier of scalings θ at a level.
     fn multiplier(&self, theta: &[f64], level: f64) -> Multiplier;
 }
@@ -198,7 +198,7 @@ pub(crate) fn certify<P: BoundProblem>(
 ) -> Result<Certificate, RobustError> {
     let sys = problem.system();
     let capped = sweep.cap.is_finite();
-    let over = |b: &Option<super::scalings::FrequencyBound>| {
+    let over = |b: &Option<super::bounds::FrequencyBound>| {
         b.as_ref().is_none_or(|b| b.value > sweep.threshold())
     };
     let abandon = sweep.abandon();
@@ -215,7 +215,7 @@ pub(crate) fn certify<P: BoundProblem>(
     grid.sort_by(f64::total_cmp);
     grid.dedup();
     let grid_target = known_lower * (1.0 + 0.5 * margin);
-    let values: Vec<Option<super::scalings::FrequencyBound>> = grid
+    let values: Vec<Option<super::bounds::FrequencyBound>> = grid
         .par_iter()
         .map(|&w| problem.bound(&problem.response(w)?, None, grid_target, abandon))
         .collect::<Result<_, _>>()?;
@@ -439,13 +439,13 @@ fn scan_gap<P: BoundProblem>(
     problem: &P,
     front: f64,
     w0: f64,
-    first: Option<super::scalings::FrequencyBound>,
+    first: Option<super::bounds::FrequencyBound>,
     sweep: Sweep,
     grid_top: f64,
     target: f64,
 ) -> Result<(Gap, Resume), RobustError> {
     let value =
-        |b: &Option<super::scalings::FrequencyBound>| b.as_ref().map_or(f64::INFINITY, |b| b.value);
+        |b: &Option<super::bounds::FrequencyBound>| b.as_ref().map_or(f64::INFINITY, |b| b.value);
     let (mut worst, mut worst_omega) = (value(&first), w0);
     let mut warm = first.map(|b| b.theta);
     let (mut w, mut step) = (w0.max(1e-6 * grid_top.max(1e-6)), 1e-3);

@@ -241,7 +241,7 @@ fn ascend_abscissa(
 }
 
 /// The unstable points the abscissa ascent over `[−κ, κ]^n` reaches from the
-/// [`ASCENT_STARTS`] candidates of largest spectral abscissa (each clamped to the box; ties
+/// eight candidates of largest spectral abscissa (each clamped to the box; ties
 /// and order as given), one ascent per start, in parallel: each point returned has a
 /// closed-loop pole in the open right half-plane (the test of the rays), in the order of
 /// its start's abscissa. Empty when every ascent stalls on stable points. The robust

@@ -13,8 +13,8 @@
 //!   (optionally branch and bound over the declared box), upper bound by a destabilising
 //!   parameter point (rays, spectral-abscissa ascent, unstable sub-box centres) verified by
 //!   the closed-loop poles ([`destabilise`]: the probes, rays and abscissa ascent);
-//! - the building blocks: [`scalings`] (D,G scalings and the per-frequency bound
-//!   optimisers), [`kyp`] (a constant multiplier and the imaginary-axis eigenvalues of its
+//! - the building blocks: [`scalings`] (D,G scalings, their objectives and multipliers),
+//!   [`bounds`] (the per-frequency bound optimisers), [`kyp`] (a constant multiplier and the imaginary-axis eigenvalues of its
 //!   Hamiltonian), [`certificate`] (the frequency-interval certificate and its sweep), and
 //!   the typed [`RobustError`].
 //!
@@ -31,6 +31,7 @@
 //!   interval (checked by a Hamiltonian), and intervals covering `[0, ∞]`; a bound is never
 //!   read off a frequency grid.
 
+pub mod bounds;
 pub mod certificate;
 pub mod channels;
 mod descent;

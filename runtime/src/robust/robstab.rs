@@ -2,7 +2,7 @@
 //! `F_u(M, Δ(δ))` is stable for every `δ ∈ [−k, k]^n`.
 //!
 //! - **Lower bound** `1/β`: `β` a mixed-μ upper bound of `M₁₁` (D,G scalings of
-//!   [`super::scalings::rs_mu_upper`]) certified over `[0, ∞]` by
+//!   [`super::bounds::rs_mu_upper`]) certified over `[0, ∞]` by
 //!   the sweep of [`super::certificate`] (nominal stability plus the certificate exclude any
 //!   pole crossing the imaginary axis, at infinity included, as δ grows from 0 inside the
 //!   box).
@@ -33,10 +33,11 @@
 //!   is a destabilising point inside it, and becomes the upper bound.
 
 use super::RobustError;
+use super::bounds::{FrequencyBound, rs_mu_upper};
 use super::certificate::{BoundProblem, Certificate, Sweep, certify};
 use super::destabilise::{Probe, destabilising_point, probe, scaled};
 use super::kyp::Multiplier;
-use super::scalings::{FrequencyBound, RealBlocks, ScalingPlan, ScalingStructure, rs_mu_upper};
+use super::scalings::{RealBlocks, ScalingPlan, ScalingStructure};
 use super::small::CMat;
 use super::split::{SplitBound, SplitOptions, split_bound};
 use crate::StateSpace;

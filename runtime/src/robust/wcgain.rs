@@ -6,7 +6,7 @@
 //!   the box (step along the gradient of [`super::gradient`] with the components pushing
 //!   against an active bound removed, Armijo backtracking, so non-differentiable points only
 //!   shorten steps). If some δ of the box destabilises `F_u`, the worst-case gain is `+∞`.
-//! - **Upper bound**: the skewed mixed-μ bound of [`super::scalings::wc_gain_upper`]
+//! - **Upper bound**: the skewed mixed-μ bound of [`super::bounds::wc_gain_upper`]
 //!   certified over `[0, ∞]` by the sweep of [`super::certificate`]: a level `γ` and D,G
 //!   scalings on frequency intervals with `[M; I]ᴴ Π [M; I] < 0` on each, which proves
 //!   robust stability on the box and `‖F_u‖∞ < γ` for every δ in it.
@@ -14,11 +14,12 @@
 use rayon::prelude::*;
 
 use super::RobustError;
+use super::bounds::{FrequencyBound, wc_gain_upper};
 use super::certificate::{BoundProblem, Certificate, Sweep, certify};
 use super::gradient::DeltaGain;
 use super::kyp::Multiplier;
 use super::montecarlo::{box_vertices, sample_delta};
-use super::scalings::{FrequencyBound, RealBlocks, ScalingPlan, ScalingStructure, wc_gain_upper};
+use super::scalings::{RealBlocks, ScalingPlan, ScalingStructure};
 use super::small::CMat;
 use super::split::{SplitBound, SplitOptions, split_bound};
 use crate::StateSpace;
