@@ -7,9 +7,7 @@
 //! [`skychain_runtime::synthesis::PlantBridge`] (nominal scenario first), tuned by
 //! `tune_robust` (the active-scenario loop) with a worst-case oracle that samples the box
 //! (the nominal, the vertices or a seeded subset of them, seeded random points), refines
-//! the worst by greedy coordinate moves, looks for an unstable point the samples missed by
-//! the spectral-abscissa ascent of `skychain robust` (narrow tongues of the box where two
-//! lightly damped modes coalesce), and evaluates every point exactly as `skychain
+//! the worst by greedy coordinate moves, and evaluates every point exactly as `skychain
 //! analyze` does (hidden poles at s = 0 removed per requirement). The result is checked on
 //! a fresh sample, printed, and optionally written back as a `.chain` file (`--out`): the
 //! source text with the initial values of the `tunable` statements replaced (spans of the
@@ -41,7 +39,6 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;
 use skychain_runtime::plant::{GeneralizedPlant, Tunable, TunableKind};
-use skychain_runtime::robust::unstable_points_in_box;
 use skychain_runtime::synthesis::{
     Phase, PlantBridge, Progress as TuneProgress, RobustTuneOptions, TuneOptions, tune_robust,
 };
@@ -255,10 +252,8 @@ fn score(bridge: &PlantBridge, plant: &GeneralizedPlant, gammas: &[f64], f0: f64
 }
 
 /// The worst point for the plant's current tunables: the best of the search points,
-/// refined by greedy coordinate moves (to the bounds and by ±0.25), two passes; when all
-/// of those are stable, an unstable point found by the abscissa ascent
-/// ([`unstable_point`]) instead, with score `+∞`. Returns the point, its score and the
-/// number of closed-loop γ evaluations (the ascent counts as one).
+/// refined by greedy coordinate moves (to the bounds and by ±0.25), two passes. Returns
+/// the point, its score and the number of closed-loop evaluations.
 fn worst_point(
     bridge: &PlantBridge,
     plant: &GeneralizedPlant,
@@ -310,31 +305,7 @@ fn worst_point(
             break;
         }
     }
-    if best_score.is_finite() {
-        let mut starts = points.to_vec();
-        starts.push(best.clone());
-        if let Some(d) = unstable_point(plant, &starts)? {
-            return Ok((d, f64::INFINITY, evals + 1));
-        }
-    }
     Ok((best, best_score, evals))
-}
-
-/// An unstable point of the box that the samples and coordinate moves missed: the spectral
-/// abscissa ascent of `robstab` ([`unstable_points_in_box`], from the starts of largest
-/// abscissa), kept only when [`evaluate`] also finds the closed loop unstable there (its
-/// test, hidden modes at s = 0 removed, is the one the tuning is checked with).
-fn unstable_point(
-    plant: &GeneralizedPlant,
-    starts: &[Vec<f64>],
-) -> Result<Option<Vec<f64>>, String> {
-    let closed = plant.closed_loop().map_err(|e| e.to_string())?;
-    for d in unstable_points_in_box(&closed, starts, 1.0).map_err(|e| e.to_string())? {
-        if !evaluate(plant, &closed, &d, false, SEARCH_TOL)?.stable {
-            return Ok(Some(d));
-        }
-    }
-    Ok(None)
 }
 
 fn parameters(plant: &GeneralizedPlant, tunables: &[Tunable]) -> Vec<Parameter> {
@@ -639,14 +610,8 @@ fn tune_stage(
     let mut check = search_points(k, args.check_samples, args.seed ^ 0xc4ec_0000);
     check.extend(deltas.iter().cloned());
     check.extend(last_candidate);
-    let mut gs = gammas_at(&tuned, &check)?;
+    let gs = gammas_at(&tuned, &check)?;
     let nreq = plant.requirements.len();
-    if gs.iter().all(|g| g.iter().all(|x| x.is_finite()))
-        && let Some(d) = unstable_point(&tuned, &check)?
-    {
-        check.push(d);
-        gs.push(vec![f64::INFINITY; nreq]);
-    }
     let mut worst = vec![f64::NEG_INFINITY; nreq];
     for g in &gs {
         for r in 0..nreq {

@@ -244,10 +244,9 @@ fn ascend_abscissa(
 /// eight candidates of largest spectral abscissa (each clamped to the box; ties
 /// and order as given), one ascent per start, in parallel: each point returned has a
 /// closed-loop pole in the open right half-plane (the test of the rays), in the order of
-/// its start's abscissa. Empty when every ascent stalls on stable points. The robust
-/// tuning's worst-case search calls it with `κ = 1` on its sampled points, where sampling
-/// and coordinate moves miss the narrow tongues of the box in which two lightly damped
-/// modes coalesce.
+/// its start's abscissa. Empty when every ascent stalls on stable points. With `κ = 1`
+/// and sampled points of the box as candidates it finds the narrow tongues, where two
+/// lightly damped modes coalesce, that sampling and coordinate moves miss.
 pub fn unstable_points_in_box(
     sys: &UncertainSystem,
     candidates: &[Vec<f64>],
