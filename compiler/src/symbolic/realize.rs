@@ -171,7 +171,12 @@ mod tests {
     #[test]
     fn observer_form_divides_by_the_leading_coefficient() {
         let tau = Rational::from(Poly::constant(0.1).add(&Poly::var(0).scale(0.05)));
-        let l = realize_transfer(&[tau.clone()], &[tau.clone(), Rational::from(1.0)], 1).unwrap();
+        let l = realize_transfer(
+            std::slice::from_ref(&tau),
+            &[tau.clone(), Rational::from(1.0)],
+            1,
+        )
+        .unwrap();
         assert_eq!((l.repetitions(1), l.repetitions(0)), (1, 1));
         for d in [[0.5, 0.25], [-1.0, -2.0]] {
             let t = 0.1 + 0.05 * d[0];
