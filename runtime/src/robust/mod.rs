@@ -14,9 +14,9 @@
 //!   parameter point (rays, spectral-abscissa ascent, unstable sub-box centres) verified by
 //!   the closed-loop poles ([`destabilise`]: the probes, rays and abscissa ascent);
 //! - the building blocks: [`scalings`] (D,G scalings, their objectives and multipliers),
-//!   [`bounds`] (the per-frequency bound optimisers), [`kyp`] (a constant multiplier and the imaginary-axis eigenvalues of its
-//!   Hamiltonian), [`certificate`] (the frequency-interval certificate and its sweep), and
-//!   the typed [`RobustError`].
+//!   [`bounds`] (the per-frequency bound optimisers), [`kyp`] (a constant multiplier and
+//!   the imaginary-axis eigenvalues of its Hamiltonian), [`certificate`] (the
+//!   frequency-interval certificate and its sweep), and the typed [`RobustError`].
 //!
 //! Conventions (all submodules):
 //! - Frequencies in rad/s, `ω ∈ [0, ∞]`; `M(jω)` is partitioned with the `q = Σ r_i` Δ
