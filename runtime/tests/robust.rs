@@ -572,6 +572,17 @@ fn the_margin_certificate_crosses_a_lightly_damped_resonance() {
     }
 }
 
+/// The lightly damped draw 11 widened so that its certified margin lower bound is 0.9:
+/// a flutter tongue lies inside the box, which the rays miss.
+fn flutter_draw() -> UncertainSystem {
+    let base = lightly_damped_system(11);
+    let scale = robust_stability(&base, &RobstabOptions::default())
+        .unwrap()
+        .lower
+        / 0.9;
+    widened(&base, scale)
+}
+
 /// `sys` with its parameter box widened `s` times about the nominal (the Δ inputs of `M`
 /// scaled by `s`): the margin is divided by `s`.
 fn widened(sys: &UncertainSystem, s: f64) -> UncertainSystem {
@@ -665,12 +676,7 @@ fn splitting_the_box_certifies_the_margin_or_finds_a_closer_instability() {
 /// with the lower bound still below it.
 #[test]
 fn the_abscissa_ascent_finds_a_flutter_tongue() {
-    let base = lightly_damped_system(11);
-    let scale = robust_stability(&base, &RobstabOptions::default())
-        .unwrap()
-        .lower
-        / 0.9;
-    let sys = widened(&base, scale);
+    let sys = flutter_draw();
     let rs = robust_stability(&sys, &RobstabOptions::default()).unwrap();
     assert!(
         rs.lower <= rs.upper && rs.upper < 0.92,
@@ -693,12 +699,7 @@ fn the_abscissa_ascent_finds_a_flutter_tongue() {
 #[test]
 fn the_ascent_from_stable_samples_reaches_an_unstable_point_of_the_box() {
     use skychain_runtime::robust::{sample_delta, unstable_points_in_box};
-    let base = lightly_damped_system(11);
-    let scale = robust_stability(&base, &RobstabOptions::default())
-        .unwrap()
-        .lower
-        / 0.9;
-    let sys = widened(&base, scale);
+    let sys = flutter_draw();
     let k = sys.parameters().len();
     let abscissa = |d: &[f64]| {
         skychain_runtime::analysis::spectral_abscissa(&sys.at_delta(d).unwrap()).unwrap()

@@ -217,17 +217,8 @@ where
 mod tests {
     use super::*;
     use crate::robust::scalings::{ScalingPlan, ScalingStructure};
+    use crate::robust::small::rand_cmat;
     use nalgebra::Complex;
-
-    fn rand_cmat(r: usize, c: usize, seed: &mut u64) -> CMat {
-        let mut rnd = || {
-            *seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((*seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
-        CMat::from_fn(r, c, |_, _| Complex::new(rnd(), rnd()))
-    }
 
     /// The bound is invariant under a diagonal similarity of the channels (it commutes with
     /// Δ), so it must not depend on their scale: channels scaled by 1e6 … 1e-4 give the bound

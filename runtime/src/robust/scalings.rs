@@ -659,16 +659,7 @@ pub(super) fn singular(what: &str) -> RobustError {
 mod tests {
     use super::*;
     use crate::robust::bounds::rs_mu_upper;
-
-    fn rand_cmat(r: usize, c: usize, seed: &mut u64) -> CMat {
-        let mut rnd = || {
-            *seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((*seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
-        CMat::from_fn(r, c, |_, _| Complex::new(rnd(), rnd()))
-    }
+    use crate::robust::small::rand_cmat;
 
     #[test]
     fn objective_gradients_match_finite_differences() {

@@ -176,3 +176,17 @@ pub(crate) fn eigenvalues(h: &CMat, what: &str) -> Result<Vec<Complex<f64>>, Lti
     let e = crate::eig::complex_eigenvalues(m.as_ref(), what)?;
     Ok(e.into_iter().map(|z| Complex::new(z.re, z.im)).collect())
 }
+
+/// A seeded random `r × c` complex matrix, real and imaginary parts uniform in
+/// `[−0.5, 0.5)` (a linear congruential generator: the same seed, the same matrix), for
+/// the tests of the scalings and bounds.
+#[cfg(test)]
+pub(crate) fn rand_cmat(r: usize, c: usize, seed: &mut u64) -> CMat {
+    let mut rnd = || {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    CMat::from_fn(r, c, |_, _| Complex::new(rnd(), rnd()))
+}
