@@ -648,7 +648,17 @@ fn splitting_the_box_certifies_the_margin_or_finds_a_closer_instability() {
         }
         if certified {
             assert_eq!(split_rs.lower, kt, "system {t}, whole box: {}", rs.lower);
-            assert_eq!(split_rs.upper, rs.upper);
+            // With k_t = 1 the declared box was certified first and the rays started from
+            // 1, not from the whole box's lower bound: the same crossing, bisected to 1e-12.
+            let rel = (split_rs.upper - rs.upper).abs() / rs.upper;
+            assert!(rel < 1e-9, "system {t}: {} vs {}", split_rs.upper, rs.upper);
+            if kt == 1.0 {
+                assert!(split_rs.certificate.level <= 1.0);
+                assert!(
+                    !split_rs.certificate.gaps.is_empty(),
+                    "the capped certificate"
+                );
+            }
             assert!(split.bound.bands.iter().all(|b| b.level() <= 1.0));
         } else {
             assert_eq!(split_rs.lower, rs.lower);

@@ -122,6 +122,9 @@ pub struct Gap {
     pub hi: f64,
     /// Where the largest bound of the band was met (rad/s).
     pub omega: f64,
+    /// That largest bound (`+∞` when infinite; a looser value where the optimisation was
+    /// abandoned above the cap).
+    pub value: f64,
 }
 
 /// A certified bound: `level` holds on every frequency of the sweep's range outside the
@@ -183,9 +186,10 @@ pub(crate) fn peak_grid(sys: &StateSpace) -> Result<Vec<f64>, RobustError> {
 
 /// Certifies a bound over the range of `sweep` (see the module documentation). `margin` is
 /// the relative excess of the certified level over the largest per-frequency bound found.
-/// `known_lower` is a value the bound cannot beat (an attained gain; `0` if none is known):
-/// the per-frequency optimisations stop once they are below it, since no level under
-/// `known_lower · (1 + margin)` could be certified anyway. With a finite cap, a frequency
+/// `known_lower` is a value the bound cannot beat (an attained gain; `0` if none is known),
+/// or one it need not beat (a branch and bound that only asks whether the bound is under a
+/// level): the per-frequency optimisations stop once they are below it, since no level
+/// under `known_lower · (1 + margin)` could be (or needs to be) certified. With a finite cap, a frequency
 /// whose bound exceeds the cap (divided by [`CAP_SLACK`]) starts a [`Gap`], which ends at
 /// the first frequency of a geometric scan (steps from 0.1 % growing to 10 %) whose bound is
 /// back under it; the level is that of the covered frequencies.
@@ -457,6 +461,7 @@ fn scan_gap<P: BoundProblem>(
                 lo: front,
                 hi: sweep.to,
                 omega: worst_omega,
+                value: worst,
             };
             return Ok((gap, None));
         }
@@ -472,6 +477,7 @@ fn scan_gap<P: BoundProblem>(
                 lo: front,
                 hi: w,
                 omega: worst_omega,
+                value: worst,
             };
             return Ok((gap, Some((w, b.theta.clone()))));
         }

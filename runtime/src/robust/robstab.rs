@@ -24,20 +24,24 @@
 //! - **Branch and bound** (`split.max_boxes > 1`, MATLAB `robstab` does the same): the D,G
 //!   bound of many repeated real parameters over a wide box can be far above the real μ, so
 //!   the lower bound can be far below the upper one. The question asked of the margin is
-//!   then answered over the box `[−k_t, k_t]^n` with `k_t = min(1, upper / (1 + tolerance))`
-//!   (`1`: is the declared box robustly stable; below: the lower bound to within the
-//!   tolerance of the upper one): its capped certificate leaves the frequency bands where
-//!   the bound exceeds 1 to the partitions of [`super::split`], each sub-box certified over
-//!   its band. If every band's partition certifies μ < 1, no δ of that box puts a pole on
-//!   the imaginary axis, and the lower bound is `k_t`; a sub-box whose centre is unstable
-//!   is a destabilising point inside it, and becomes the upper bound.
+//!   then whether the box `[−k_t, k_t]^n` is robustly stable, `k_t = min(1, upper / (1 +
+//!   tolerance))`: its capped certificate, at level 1 from the start (the widest
+//!   intervals), leaves the frequency bands where the bound exceeds 1 to the partitions of
+//!   [`super::split`], each sub-box certified over its band at level 1 too. If every
+//!   band's partition certifies μ < 1, no δ of that box puts a pole on the imaginary axis,
+//!   and the lower bound is `k_t`; a sub-box whose centre is unstable is a destabilising
+//!   point inside it, and becomes the upper bound. The declared box (`k_t = 1`) is asked
+//!   first, before the whole box's uncapped certificate and the rays: when it is certified
+//!   the lower bound is 1 without them (the rays then start from 1), which on a large model
+//!   saves the longest sweep; otherwise the steps above run as without splitting, then the
+//!   branch and bound of the box `k_t < 1` if the upper bound asks for it.
 
 use super::RobustError;
 use super::bounds::{FrequencyBound, rs_mu_upper};
 use super::certificate::{BoundProblem, Certificate, Sweep, certify};
 use super::destabilise::{Probe, destabilising_point, probe, scaled};
 use super::kyp::Multiplier;
-use super::scalings::{RealBlocks, ScalingPlan, ScalingStructure};
+use super::scalings::{FULL_SCALING_LIMIT, RealBlocks, ScalingPlan, ScalingStructure};
 use super::small::CMat;
 use super::split::{SplitBound, SplitOptions, split_bound};
 use crate::StateSpace;
@@ -105,7 +109,9 @@ pub struct RobustStability {
     /// The same in physical units (the parameter maps extrapolated beyond the range).
     pub destabilizing_physical: Option<Vec<f64>>,
     /// The certificate of the whole box's lower bound (level `1/lower` unless the branch
-    /// and bound raised `lower`; D,G scalings per interval).
+    /// and bound raised `lower`; D,G scalings per interval). When the declared box's branch
+    /// and bound certified it first, the capped certificate of that box instead (level at
+    /// most 1, its gaps covered by the sub-boxes of `split`).
     pub certificate: Certificate,
     /// The branch and bound, when one ran.
     pub split: Option<MarginSplit>,
@@ -210,6 +216,18 @@ pub fn robust_stability(
     }
     let q = sys.nchannels();
     let k = sys.parameters().len();
+    // With a branch and bound, the declared box first (module documentation).
+    let mut declared = None;
+    if opts.split.max_boxes > 1
+        && q > 0
+        && k > 0
+        && let Some((root, bound)) = split_box(sys, opts)?
+    {
+        if !root.gaps.is_empty() && bound.level <= 1.0 && bound.unstable_point.is_none() {
+            return declared_box_certified(sys, opts, root, bound);
+        }
+        declared = Some(bound);
+    }
     let problem = RsProblem::new(sys, opts.scalings)?;
     let cert = certify(&problem, opts.margin, opts.max_intervals, 0.0, Sweep::FULL)?;
     let lower = if cert.level.is_finite() {
@@ -234,8 +252,17 @@ pub fn robust_stability(
     if let Some((point, w)) = destabilising_point(sys, opts, lower)? {
         set_destabilising(sys, &mut out, point, w);
     }
+    let centre = declared.as_ref().and_then(|b| b.unstable_point.clone());
     if opts.split.max_boxes > 1 {
-        split_margin(sys, opts, &mut out)?;
+        split_margin(sys, opts, &mut out, declared)?;
+    }
+    // An unstable sub-box centre met by the declared box's branch and bound, when closer
+    // than what the rays and the branch and bound of `k_t < 1` found.
+    if let Some(c) = centre
+        && c.iter().fold(0.0_f64, |a, x| a.max(x.abs())) < out.upper
+        && let Probe::Unstable(_, w) = probe(sys, &c)?
+    {
+        set_destabilising(sys, &mut out, c, w);
     }
     Ok(out)
 }
@@ -255,16 +282,23 @@ fn set_destabilising(sys: &UncertainSystem, out: &mut RobustStability, point: Ve
     out.destabilizing_delta = Some(point);
 }
 
-/// Below this the sub-boxes' per-frequency optimisations stop: the branch and bound only
-/// asks whether μ < 1.
-const SPLIT_FLOOR: f64 = 0.9;
+/// The level the branch and bound certifies at: the whole (capped) sweep and each sub-box
+/// only answer whether μ ≤ 1, so they certify at level 1 from the start (the largest slack,
+/// the widest certified intervals), and their per-frequency optimisations stop well below
+/// it. `certify`'s level is `known_lower · (1 + margin)`, rounded: the known lower bound is
+/// taken a few ulps under `1 / (1 + margin)` so that the level is not above 1.
+fn split_known_lower(margin: f64) -> f64 {
+    (1.0 - 8.0 * f64::EPSILON) / (1.0 + margin)
+}
 
 /// The branch and bound of the module documentation, raising `out.lower` to `k_t` or
-/// lowering `out.upper` to a sub-box centre found unstable.
+/// lowering `out.upper` to a sub-box centre found unstable. `declared` is that of the
+/// declared box, already run (`k_t = 1`: it is the answer).
 fn split_margin(
     sys: &UncertainSystem,
     opts: &RobstabOptions,
     out: &mut RobustStability,
+    declared: Option<SplitBound>,
 ) -> Result<(), RobustError> {
     let target = if out.upper.is_finite() {
         (out.upper / (1.0 + opts.split.tolerance)).min(1.0)
@@ -274,40 +308,17 @@ fn split_margin(
     if out.lower >= target {
         return Ok(());
     }
-    let k = sys.parameters().len();
-    let boxed = if target < 1.0 {
-        sys.restricted(&vec![-target; k], &vec![target; k])?
+    let bound = if target >= 1.0 {
+        declared
     } else {
-        sys.clone()
-    };
-    let certify_over = |s: &UncertainSystem, sweep: Sweep| -> Result<Certificate, RobustError> {
-        certify(
-            &RsProblem::new(s, opts.scalings)?,
-            opts.margin,
-            opts.max_intervals,
-            SPLIT_FLOOR,
-            sweep,
-        )
+        let k = sys.parameters().len();
+        let boxed = sys.restricted(&vec![-target; k], &vec![target; k])?;
+        split_box(&boxed, opts)?.map(|(_, b)| b)
     };
     // A capped sweep that cannot get past a frequency leaves the margin as it was.
-    let root = match certify_over(
-        &boxed,
-        Sweep {
-            cap: 1.0,
-            ..Sweep::FULL
-        },
-    ) {
-        Err(RobustError::CertificationIncomplete { .. }) => return Ok(()),
-        other => other?,
+    let Some(bound) = bound else {
+        return Ok(());
     };
-    let bound = split_bound(
-        &boxed,
-        1.0,
-        &root,
-        opts.split.max_boxes,
-        certify_over,
-        |s, omega| RsProblem::new(s, opts.scalings)?.bound_at(omega),
-    )?;
     if let Some(centre) = &bound.unstable_point {
         let point = scaled(centre, target);
         if let Probe::Unstable(_, w) = probe(sys, &point)? {
@@ -321,4 +332,86 @@ fn split_margin(
         bound,
     });
     Ok(())
+}
+
+/// The capped certificate of `boxed` at level 1 and the branch and bound of its gaps, in
+/// the box's own normalised coordinates; `None` when the capped sweep cannot get past a
+/// frequency.
+fn split_box(
+    boxed: &UncertainSystem,
+    opts: &RobstabOptions,
+) -> Result<Option<(Certificate, SplitBound)>, RobustError> {
+    let certify_over = |s: &UncertainSystem, sweep: Sweep| -> Result<Certificate, RobustError> {
+        certify(
+            &RsProblem::new(s, opts.scalings)?,
+            opts.margin,
+            opts.max_intervals,
+            split_known_lower(opts.margin),
+            sweep,
+        )
+    };
+    let capped = Sweep {
+        cap: 1.0,
+        ..Sweep::FULL
+    };
+    let root = match certify_over(boxed, capped) {
+        Err(RobustError::CertificationIncomplete { .. }) => return Ok(None),
+        other => other?,
+    };
+    let ranking = ranking_scalings(boxed, opts.scalings);
+    let bound = split_bound(
+        boxed,
+        1.0,
+        &root,
+        opts.split.max_boxes,
+        certify_over,
+        |s, omega| RsProblem::new(s, ranking)?.bound_at(omega),
+    )?;
+    Ok(Some((root, bound)))
+}
+
+/// The margin when the declared box's branch and bound certified it (`lower = 1`): the
+/// destabilising point is searched beyond the box, the μ peak is where the whole box's
+/// bound was largest in the bands left to the sub-boxes.
+fn declared_box_certified(
+    sys: &UncertainSystem,
+    opts: &RobstabOptions,
+    root: Certificate,
+    bound: SplitBound,
+) -> Result<RobustStability, RobustError> {
+    let peak = root
+        .gaps
+        .iter()
+        .max_by(|a, b| a.value.total_cmp(&b.value))
+        .map_or(root.peak_omega, |g| g.omega);
+    let mut out = RobustStability {
+        lower: 1.0,
+        upper: f64::INFINITY,
+        omega: peak,
+        mu_peak_omega: peak,
+        destabilizing_delta: None,
+        destabilizing_physical: None,
+        certificate: root,
+        split: Some(MarginSplit { scale: 1.0, bound }),
+    };
+    if let Some((point, w)) = destabilising_point(sys, opts, 1.0)? {
+        set_destabilising(sys, &mut out, point, w);
+    }
+    Ok(out)
+}
+
+/// The scalings that rank the candidate split parameters: under
+/// [`ScalingStructure::Auto`] on a large Δ (more than [`FULL_SCALING_LIMIT`] full-scaling
+/// parameters), the diagonal ones. They rank the halvings as the full ones do on FIREBall's
+/// 19 blocks (at its peak) at a fraction of the cost of a full optimisation per candidate.
+pub(crate) fn ranking_scalings(
+    sys: &UncertainSystem,
+    scalings: ScalingStructure,
+) -> ScalingStructure {
+    let large = RealBlocks::from_channels(sys.channels()).nparams() > FULL_SCALING_LIMIT;
+    if scalings == ScalingStructure::Auto && large {
+        ScalingStructure::Diagonal
+    } else {
+        scalings
+    }
 }

@@ -113,7 +113,8 @@ const MIN_WIDTH: f64 = 1e-3;
 /// The branch and bound of the module documentation. `root` is the certificate of the whole
 /// box capped at `goal`; `certify_box` certifies a restricted system over a sweep (a band,
 /// uncapped); `bound_at` is the per-frequency bound of a restricted system at ω (`+∞` when
-/// infinite), used to choose the split parameter.
+/// infinite), used to choose the split parameter (it only ranks the candidates: cheaper
+/// scalings than the certificate's will do).
 pub(crate) fn split_bound<C, B>(
     sys: &UncertainSystem,
     goal: f64,

@@ -313,6 +313,7 @@ pub fn worst_case_gain(
     };
     out.upper_omega = cert.gaps.first().map_or(cert.peak_omega, |g| g.omega);
     if splitting && !cert.gaps.is_empty() {
+        let ranking = super::robstab::ranking_scalings(sys, opts.scalings);
         let split = split_bound(
             sys,
             goal,
@@ -328,7 +329,7 @@ pub fn worst_case_gain(
                 )
             },
             |sub, omega| {
-                let problem = WcProblem::new(sub, opts.scalings)?;
+                let problem = WcProblem::new(sub, ranking)?;
                 let b = problem.bound(&problem.response(omega)?, None, 0.0, f64::INFINITY)?;
                 Ok(b.map_or(f64::INFINITY, |b| b.value))
             },
