@@ -259,3 +259,34 @@ fn a_stage_starts_a_tunable_tf_from_a_declared_lower_order_tf() {
     assert_eq!(floats(&k["den"]), [1.0, 44.0, 160.0], "{k}");
     assert_eq!(stage["stable"], true);
 }
+
+/// A point of the box where the closed loop cannot be formed (the plant gain 1/p at the
+/// vertex p = 0: a singular Δ loop) does not stop the tuning: the search passes over it, the
+/// check counts it as unstable, and both counts are reported.
+#[test]
+fn a_point_where_the_loop_cannot_be_formed_is_counted_not_fatal() {
+    let out = skychain(
+        &["tune", "tests/models/run/tune_singular.chain", "--json"],
+        None,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let st = &json(&out)["stages"][0];
+    assert_eq!(st["unevaluated_points"], 1, "the vertex p = 0 of the check");
+    assert!(st["search_unevaluated_points"].as_u64().expect("count") >= 1);
+    assert_eq!(st["stable"], false);
+    assert_eq!(st["feasible"], false);
+    assert!(st["gamma"][0].is_null(), "worst case γ unbounded");
+    let nominal = floats(&st["gamma_nominal"]);
+    assert!(nominal[0].is_finite() && nominal[0] > 0.0);
+    for d in st["active_deltas"].as_array().expect("deltas") {
+        let d = floats(d);
+        assert!(
+            d[0] > -1.0,
+            "the singular vertex is no active scenario: {d:?}"
+        );
+    }
+}

@@ -7,11 +7,16 @@
 //! [`skychain_runtime::synthesis::PlantBridge`] (nominal scenario first), tuned by
 //! `tune_robust` (the active-scenario loop) with a worst-case oracle that samples the box
 //! (the nominal, the vertices or a seeded subset of them, seeded random points), refines
-//! the worst by greedy coordinate moves, and evaluates every point exactly as `skychain
-//! analyze` does (hidden poles at s = 0 removed per requirement). The result is checked on
-//! a fresh sample, printed, and optionally written back as a `.chain` file (`--out`): the
-//! source text with the initial values of the `tunable` statements replaced (spans of the
-//! parsed file), so that `analyze` on it gives the tuned γ.
+//! the worst by greedy coordinate moves, looks for an unstable point the samples missed by
+//! the spectral-abscissa ascent of `skychain robust` (narrow tongues of the box where two
+//! lightly damped modes coalesce), and evaluates every point exactly as `skychain
+//! analyze` does (hidden poles at s = 0 removed per requirement). A point where the closed
+//! loop cannot be formed or analysed is no scenario to tune on (the search passes over it)
+//! and the design is not shown to work there (the check counts it as unstable); both are
+//! counted in the report. The result is checked on a fresh sample, printed, and optionally
+//! written back as a `.chain` file (`--out`): the source text with the initial values of
+//! the `tunable` statements replaced (spans of the parsed file), so that `analyze` on it
+//! gives the tuned γ.
 //!
 //! The model's `stage` statements make a tuning procedure (the paper's K1 from a 2nd-order
 //! K0 with τ held, then K2 with everything free): each stage sets the tunables it names
@@ -26,8 +31,10 @@
 //! checked points, per requirement], `gamma_nominal`, `stable` (at every checked point),
 //! `feasible` (every constraint met on the checked points), `parameters` [`{name, value}` or
 //! `{name, num, den}`], `iterations`, `norm_evaluations`, `active_scenarios`, `active_deltas`,
-//! `rounds`, `converged`, `checked_points`, `seconds`; then `out` (file written or null),
-//! `seconds`.
+//! `rounds`, `converged`, `checked_points`, `unevaluated_points` (checked points whose
+//! closed loop could not be formed or analysed: counted as unstable),
+//! `search_unevaluated_points` (the same over the worst-case searches, which pass over such
+//! a point), `seconds`; then `out` (file written or null), `seconds`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -39,6 +46,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;
 use skychain_runtime::plant::{GeneralizedPlant, Tunable, TunableKind};
+use skychain_runtime::robust::unstable_points_in_box;
 use skychain_runtime::synthesis::{
     Phase, PlantBridge, Progress as TuneProgress, RobustTuneOptions, TuneOptions, tune_robust,
 };
@@ -135,6 +143,10 @@ struct Stage {
     rounds: Vec<Round>,
     converged: bool,
     checked_points: usize,
+    /// Checked points whose closed loop could not be formed or analysed (counted unstable).
+    unevaluated_points: usize,
+    /// The same over the worst-case searches of all rounds (passed over).
+    search_unevaluated_points: usize,
     seconds: f64,
 }
 
@@ -219,20 +231,28 @@ fn search_points(k: usize, samples: usize, seed: u64) -> Vec<Vec<f64>> {
     pts
 }
 
-/// The γ of every requirement at each point (`+∞` where unstable), in parallel.
-fn gammas_at(plant: &GeneralizedPlant, points: &[Vec<f64>]) -> Result<Vec<Vec<f64>>, String> {
-    let closed = plant.closed_loop().map_err(|e| e.to_string())?;
-    points
+/// The γ of every requirement at each point, in parallel (`+∞` where the loop is
+/// unstable), `None` where the closed loop cannot be formed or analysed there (an ill-posed
+/// algebraic loop, a decomposition that fails). Such a point is no scenario the tuning
+/// could work on (the search passes over it), and the design is not shown to work there
+/// (the check counts it as unstable). Fails only when the closed loop of the tunables
+/// cannot be formed at all.
+fn gammas_at(
+    plant: &GeneralizedPlant,
+    points: &[Vec<f64>],
+) -> Result<Vec<Option<Vec<f64>>>, String> {
+    let closed = plant
+        .closed_loop()
+        .map_err(|e| format!("the closed loop of the current tunables: {e}"))?;
+    let nreq = plant.requirements.len();
+    Ok(points
         .par_iter()
-        .map(|d| {
-            let p = evaluate(plant, &closed, d, false, SEARCH_TOL)?;
-            Ok(if p.stable {
-                p.gammas
-            } else {
-                vec![f64::INFINITY; plant.requirements.len()]
-            })
+        .map(|d| match evaluate(plant, &closed, d, false, SEARCH_TOL) {
+            Ok(p) if p.stable => Some(p.gammas),
+            Ok(_) => Some(vec![f64::INFINITY; nreq]),
+            Err(_) => None,
         })
-        .collect()
+        .collect())
 }
 
 /// How much worse than the tuned values a point is: `max(f/f_tuned, g/max(1, g_tuned))` in
@@ -251,28 +271,51 @@ fn score(bridge: &PlantBridge, plant: &GeneralizedPlant, gammas: &[f64], f0: f64
     s
 }
 
+/// The outcome of one worst-case search ([`worst_point`]).
+struct Worst {
+    /// The worst point found (normalised δ).
+    delta: Vec<f64>,
+    /// Closed-loop γ evaluations (the abscissa ascent counts as one).
+    evals: usize,
+    /// Points that could not be evaluated ([`gammas_at`]).
+    failed: usize,
+}
+
 /// The worst point for the plant's current tunables: the best of the search points,
-/// refined by greedy coordinate moves (to the bounds and by ±0.25), two passes. Returns
-/// the point, its score and the number of closed-loop evaluations.
+/// refined by greedy coordinate moves (to the bounds and by ±0.25), two passes; when all
+/// of those are stable, an unstable point found by the abscissa ascent
+/// ([`unstable_point`]) instead. Points that cannot be evaluated are passed over (and
+/// counted); fails when none of the search points can be.
 fn worst_point(
     bridge: &PlantBridge,
     plant: &GeneralizedPlant,
     points: &[Vec<f64>],
     f0: f64,
     g0: f64,
-) -> Result<(Vec<f64>, f64, usize), String> {
+) -> Result<Worst, String> {
     let gs = gammas_at(plant, points)?;
     let mut evals = points.len();
+    let mut failed = gs.iter().filter(|g| g.is_none()).count();
     let (mut best, mut best_score) = (points[0].clone(), f64::NEG_INFINITY);
     for (p, g) in points.iter().zip(&gs) {
+        let Some(g) = g else { continue };
         let s = score(bridge, plant, g, f0, g0);
         if s > best_score {
             best = p.clone();
             best_score = s;
         }
     }
+    if failed == points.len() {
+        return Err(format!(
+            "the closed loop could not be evaluated at any of the {failed} search points"
+        ));
+    }
     if !best_score.is_finite() {
-        return Ok((best, best_score, evals));
+        return Ok(Worst {
+            delta: best,
+            evals,
+            failed,
+        });
     }
     let k = best.len();
     for _ in 0..2 {
@@ -292,8 +335,10 @@ fn worst_point(
         }
         let gs = gammas_at(plant, &trials)?;
         evals += trials.len();
+        failed += gs.iter().filter(|g| g.is_none()).count();
         let mut improved = false;
         for (d, g) in trials.iter().zip(&gs) {
+            let Some(g) = g else { continue };
             let s = score(bridge, plant, g, f0, g0);
             if s > best_score * (1.0 + 1e-9) {
                 best = d.clone();
@@ -305,7 +350,41 @@ fn worst_point(
             break;
         }
     }
-    Ok((best, best_score, evals))
+    if best_score.is_finite() {
+        let mut starts = points.to_vec();
+        starts.push(best.clone());
+        if let Some(d) = unstable_point(plant, &starts)? {
+            return Ok(Worst {
+                delta: d,
+                evals: evals + 1,
+                failed,
+            });
+        }
+    }
+    Ok(Worst {
+        delta: best,
+        evals,
+        failed,
+    })
+}
+
+/// An unstable point of the box that the samples and coordinate moves missed: the spectral
+/// abscissa ascent of `robstab` ([`unstable_points_in_box`], from the starts of largest
+/// abscissa), kept only when [`evaluate`] also finds the closed loop unstable there (its
+/// test, hidden modes at s = 0 removed, is the one the tuning is checked with); a point
+/// `evaluate` cannot analyse is not kept.
+fn unstable_point(
+    plant: &GeneralizedPlant,
+    starts: &[Vec<f64>],
+) -> Result<Option<Vec<f64>>, String> {
+    let closed = plant
+        .closed_loop()
+        .map_err(|e| format!("the closed loop of the current tunables: {e}"))?;
+    let found = unstable_points_in_box(&closed, starts, 1.0)
+        .map_err(|e| format!("spectral-abscissa ascent: {e}"))?;
+    Ok(found
+        .into_iter()
+        .find(|d| evaluate(plant, &closed, d, false, SEARCH_TOL).is_ok_and(|p| !p.stable)))
 }
 
 fn parameters(plant: &GeneralizedPlant, tunables: &[Tunable]) -> Vec<Parameter> {
@@ -561,6 +640,7 @@ fn tune_stage(
     let mut candidate: Option<Vec<f64>> = None;
     let mut oracle_error: Option<String> = None;
     let mut oracle_evals = 0usize;
+    let mut oracle_failed = 0usize;
     let mut calls = 0u64;
     let result = tune_robust(&problem, &opts, Some(&report_progress), |res| {
         // The previous candidate was added to the active set (the loop goes on).
@@ -572,28 +652,45 @@ fn tune_stage(
             "{label}round {}: worst-case search over the parameter box",
             round.load(Ordering::Relaxed)
         ));
+        let r = round.load(Ordering::Relaxed);
+        if let Some(i) = res.parameters.iter().position(|x| !x.is_finite()) {
+            oracle_error = Some(format!(
+                "round {r}: the tuning returned a non-finite parameter (internal parameter {i} is {})",
+                res.parameters[i]
+            ));
+            return None;
+        }
         let tuned = match bridge.plant_at(plant, &problem, &res.parameters) {
             Ok(p) => p,
             Err(e) => {
-                oracle_error = Some(e.to_string());
+                oracle_error = Some(format!("round {r}: {e}"));
                 return None;
             }
         };
         let points = search_points(k, args.samples, args.seed.wrapping_add(calls));
-        match worst_point(&bridge, &tuned, &points, res.objective, res.constraint) {
-            Ok((d, _, n)) => {
-                oracle_evals += n;
-                let scenario = bridge.scenario(plant, &d).ok()?;
-                candidate = Some(d);
-                round.fetch_add(1, Ordering::Relaxed);
-                active.store(deltas.len() + 1, Ordering::Relaxed);
-                Some(scenario)
-            }
+        let w = match worst_point(&bridge, &tuned, &points, res.objective, res.constraint) {
+            Ok(w) => w,
             Err(e) => {
-                oracle_error = Some(e);
-                None
+                oracle_error = Some(format!("round {r}: {e}"));
+                return None;
             }
-        }
+        };
+        oracle_evals += w.evals;
+        oracle_failed += w.failed;
+        let scenario = match bridge.scenario(plant, &w.delta) {
+            Ok(s) => s,
+            Err(e) => {
+                oracle_error = Some(format!(
+                    "round {r}: the plant at the worst point {:?}: {e}",
+                    w.delta
+                ));
+                return None;
+            }
+        };
+        candidate = Some(w.delta);
+        round.fetch_add(1, Ordering::Relaxed);
+        active.store(deltas.len() + 1, Ordering::Relaxed);
+        Some(scenario)
     })
     .map_err(|e| e.to_string())?;
     if let Some(e) = oracle_error {
@@ -610,8 +707,19 @@ fn tune_stage(
     let mut check = search_points(k, args.check_samples, args.seed ^ 0xc4ec_0000);
     check.extend(deltas.iter().cloned());
     check.extend(last_candidate);
-    let gs = gammas_at(&tuned, &check)?;
     let nreq = plant.requirements.len();
+    let gs = gammas_at(&tuned, &check)?;
+    let unevaluated = gs.iter().filter(|g| g.is_none()).count();
+    let mut gs: Vec<Vec<f64>> = gs
+        .into_iter()
+        .map(|g| g.unwrap_or_else(|| vec![f64::INFINITY; nreq]))
+        .collect();
+    if gs.iter().all(|g| g.iter().all(|x| x.is_finite()))
+        && let Some(d) = unstable_point(&tuned, &check)?
+    {
+        check.push(d);
+        gs.push(vec![f64::INFINITY; nreq]);
+    }
     let mut worst = vec![f64::NEG_INFINITY; nreq];
     for g in &gs {
         for r in 0..nreq {
@@ -651,6 +759,8 @@ fn tune_stage(
             .collect(),
         converged: result.converged,
         checked_points: check.len(),
+        unevaluated_points: unevaluated,
+        search_unevaluated_points: oracle_failed,
         seconds: start.elapsed().as_secs_f64(),
     };
     Ok((stage, tuned, oracle_evals))
@@ -678,6 +788,12 @@ fn print_human(report: &Report, k: usize, oracle_evals: &[usize]) {
             "{} iterations (best run), {} norm evaluations, {evals} closed-loop evaluations in the worst-case search, {:.1} s",
             st.iterations, st.norm_evaluations, st.seconds
         );
+        if st.unevaluated_points + st.search_unevaluated_points > 0 {
+            println!(
+                "closed loop not evaluable at {} checked and {} searched points (counted as unstable)",
+                st.unevaluated_points, st.search_unevaluated_points
+            );
+        }
         println!(
             "checked on {} parameter points: {}",
             st.checked_points,
