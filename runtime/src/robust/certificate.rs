@@ -91,6 +91,11 @@ pub struct Sweep {
     /// [`Gap`] and goes on; `∞`: never (an infinite bound then ends the certificate with an
     /// infinite level).
     pub cap: f64,
+    /// When the level would be raised above this, the sweep stops with an infinite level
+    /// (no certificate), the bound that exceeded it as `peak_value` and its frequency as
+    /// `peak_omega`: a branch and bound splits such a sub-box whatever its level (`∞`:
+    /// never).
+    pub give_up: f64,
 }
 
 impl Sweep {
@@ -99,6 +104,7 @@ impl Sweep {
         from: 0.0,
         to: f64::INFINITY,
         cap: f64::INFINITY,
+        give_up: f64::INFINITY,
     };
 
     /// The bound above which a frequency belongs to a gap (`∞` without a cap).
@@ -147,10 +153,16 @@ pub struct Certificate {
 impl Certificate {
     /// No finite level: the bound is infinite at `omega`.
     pub fn infinite(omega: f64) -> Self {
+        Self::given_up(omega, f64::INFINITY)
+    }
+
+    /// No certificate: the per-frequency bound `value` at `omega` exceeds the level the
+    /// sweep was asked to certify ([`Sweep::give_up`]).
+    pub fn given_up(omega: f64, value: f64) -> Self {
         Self {
             level: f64::INFINITY,
             peak_omega: omega,
-            peak_value: f64::INFINITY,
+            peak_value: value,
             intervals: Vec::new(),
             gaps: Vec::new(),
         }
@@ -292,6 +304,9 @@ pub(crate) fn certify<P: BoundProblem>(
     }
     let floor = 1e-12;
     let mut level = (peak.max(known_lower) * (1.0 + margin)).max(floor);
+    if level > sweep.give_up {
+        return Ok(Certificate::given_up(peak_omega, peak));
+    }
     // 2. The sweep.
     let mut intervals = Vec::new();
     let mut gaps = Vec::new();
@@ -342,6 +357,9 @@ pub(crate) fn certify<P: BoundProblem>(
             level = (b.value * (1.0 + margin)).max(floor);
             peak = b.value;
             peak_omega = w0;
+            if level > sweep.give_up {
+                return Ok(Certificate::given_up(w0, b.value));
+            }
         }
         let mut mult = problem.multiplier(&b.theta, level);
         let mut bumps = 0;
@@ -353,6 +371,9 @@ pub(crate) fn certify<P: BoundProblem>(
                 return Ok(Certificate::infinite(w0));
             }
             level *= 1.0 + margin * f64::from(1u32 << bumps.min(30));
+            if level > sweep.give_up {
+                return Ok(Certificate::given_up(w0, b.value));
+            }
             mult = problem.multiplier(&b.theta, level);
         }
         let cr = crossings(sys, &mult)?;
@@ -436,9 +457,10 @@ type Resume = Option<(f64, Vec<f64>)>;
 
 /// The gap a capped sweep leaves from its frontier `front`, where the bound `first` at
 /// `w0 ≥ front` exceeds the cap: scans up geometrically (relative steps from 0.1 %,
-/// doubling up to 10 %) to the first frequency whose bound is under the cap, which is
-/// returned with its scalings to resume the sweep from; `None` when there is none up to the
-/// sweep's end (past `grid_top`, the top of the peak grid, the gap runs to `∞`).
+/// doubling up to 10 %; each bound warm-started from the previous one, and retried from the
+/// neutral scalings when over the cap) to the first frequency whose bound is under the cap,
+/// which is returned with its scalings to resume the sweep from; `None` when there is none
+/// up to the sweep's end (past `grid_top`, the top of the peak grid, the gap runs to `∞`).
 fn scan_gap<P: BoundProblem>(
     problem: &P,
     front: f64,
@@ -465,12 +487,16 @@ fn scan_gap<P: BoundProblem>(
             };
             return Ok((gap, None));
         }
-        let b = problem.bound(
-            &problem.response(w)?,
-            warm.as_deref(),
-            target.min(sweep.cap),
-            sweep.abandon(),
-        )?;
+        let m = problem.response(w)?;
+        let mut b = problem.bound(&m, warm.as_deref(), target.min(sweep.cap), sweep.abandon())?;
+        if warm.is_some() && value(&b) > sweep.threshold() {
+            // The scalings of the gap's peak are a poor start away from it (the optimiser
+            // stalls near them): retry from the neutral scalings before widening the gap.
+            let c = problem.bound(&m, None, target.min(sweep.cap), sweep.abandon())?;
+            if value(&c) < value(&b) {
+                b = c;
+            }
+        }
         let v = value(&b);
         if let Some(b) = b.as_ref().filter(|_| v <= sweep.threshold()) {
             let gap = Gap {

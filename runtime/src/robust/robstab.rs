@@ -359,8 +359,10 @@ fn split_box(
         other => other?,
     };
     let ranking = ranking_scalings(boxed, opts.scalings);
+    // A sub-box over 1 is split whatever its level: its sweep stops there.
     let bound = split_bound(
         boxed,
+        1.0,
         1.0,
         &root,
         opts.split.max_boxes,

@@ -16,7 +16,10 @@
 //! largest sub-box bound over the band exceeds the goal and the box budget allows, the worst
 //! sub-box is split in two halves along the parameter for which the larger of the halves'
 //! per-frequency bounds at its critical frequency is smallest (the widest on ties or when
-//! none is finite), and both halves are certified over the band. A sub-box whose centre is
+//! none is finite), and both halves are certified over the band (when only whether the
+//! bound is under the goal matters, as for the stability margin, a half's sweep stops at
+//! the first bound above it: that half is split again whatever its level; the worst box is
+//! the one of highest level, then of highest bound met). A sub-box whose centre is
 //! unstable (a pole right of the imaginary axis by more than rounding, the test of
 //! [`super::destabilise`]'s rays) ends the search: the box is not robustly stable, and the
 //! centre is the witness.
@@ -111,13 +114,16 @@ impl SplitBound {
 const MIN_WIDTH: f64 = 1e-3;
 
 /// The branch and bound of the module documentation. `root` is the certificate of the whole
-/// box capped at `goal`; `certify_box` certifies a restricted system over a sweep (a band,
+/// box capped at `goal`; a sub-box sweep stops once its level would exceed `give_up`
+/// ([`Sweep::give_up`]: `goal` when only whether the bound is under it matters, `∞` when a
+/// finite bound of a box the budget leaves unsplit is wanted); `certify_box` certifies a restricted system over a sweep (a band,
 /// uncapped); `bound_at` is the per-frequency bound of a restricted system at ω (`+∞` when
 /// infinite), used to choose the split parameter (it only ranks the candidates: cheaper
 /// scalings than the certificate's will do).
 pub(crate) fn split_bound<C, B>(
     sys: &UncertainSystem,
     goal: f64,
+    give_up: f64,
     root: &Certificate,
     max_boxes: usize,
     certify_box: C,
@@ -129,7 +135,14 @@ where
 {
     let mut bands = Vec::with_capacity(root.gaps.len());
     for gap in &root.gaps {
-        let (band, unstable) = split_band(sys, goal, gap, max_boxes, &certify_box, &bound_at)?;
+        let (band, unstable) = split_band(
+            sys,
+            (goal, give_up),
+            gap,
+            max_boxes,
+            &certify_box,
+            &bound_at,
+        )?;
         bands.push(band);
         if unstable.is_some() {
             return Ok(SplitBound {
@@ -151,7 +164,7 @@ where
 /// if one was met.
 fn split_band<C, B>(
     sys: &UncertainSystem,
-    goal: f64,
+    (goal, give_up): (f64, f64),
     gap: &Gap,
     max_boxes: usize,
     certify_box: &C,
@@ -167,6 +180,7 @@ where
         from: gap.lo,
         to: gap.hi,
         cap: f64::INFINITY,
+        give_up,
     };
     // The whole box over the band: above the cap somewhere, first to be split.
     let mut boxes = vec![SubBox {
@@ -180,12 +194,18 @@ where
         boxes,
     };
     while boxes.len() < max_boxes {
-        let (worst, level) = boxes
-            .iter()
-            .enumerate()
-            .map(|(i, b)| (i, b.level()))
-            .fold((0, f64::NEG_INFINITY), |a, x| if x.1 > a.1 { x } else { a });
-        if level <= goal {
+        // The worst sub-box: the highest level, then (among those given up, level ∞) the
+        // highest bound met.
+        let key = |b: &SubBox| (b.level(), b.certificate.peak_value);
+        let worst = (0..boxes.len())
+            .max_by(|&i, &j| {
+                let (a, b) = (key(&boxes[i]), key(&boxes[j]));
+                a.0.total_cmp(&b.0)
+                    .then(a.1.total_cmp(&b.1))
+                    .then(j.cmp(&i))
+            })
+            .expect("at least one box");
+        if boxes[worst].level() <= goal {
             break;
         }
         let parent = &boxes[worst];

@@ -317,6 +317,7 @@ pub fn worst_case_gain(
         let split = split_bound(
             sys,
             goal,
+            f64::INFINITY,
             &cert,
             opts.split.max_boxes,
             |sub, band| {
