@@ -735,3 +735,65 @@ fn the_ascent_from_stable_samples_reaches_an_unstable_point_of_the_box() {
         assert!(abscissa(d) > 0.0, "{d:?}: abscissa {}", abscissa(d));
     }
 }
+
+/// `sys` with one fast stable pole at `−p` seen by the first Δ channel (a gain of 1e-3 at
+/// low frequency): it raises the top of the certificate's frequency grid to `100 p`.
+fn with_fast_pole(sys: &UncertainSystem, p: f64) -> UncertainSystem {
+    let m = sys.interconnection();
+    let (n, mi, po) = (m.nstates(), m.ninputs(), m.noutputs());
+    let a = Mat::from_fn(n + 1, n + 1, |i, j| match (i < n, j < n) {
+        (true, true) => m.a()[(i, j)],
+        (false, false) => -p,
+        _ => 0.0,
+    });
+    let b = Mat::from_fn(n + 1, mi, |i, j| {
+        if i < n {
+            m.b()[(i, j)]
+        } else if j == 0 {
+            1e-3 * p
+        } else {
+            0.0
+        }
+    });
+    let c = Mat::from_fn(po, n + 1, |i, j| {
+        if j < n {
+            m.c()[(i, j)]
+        } else if i == 0 {
+            1.0
+        } else {
+            0.0
+        }
+    });
+    let m = StateSpace::new(a, b, c, m.d().to_owned()).unwrap();
+    UncertainSystem::new(m, sys.parameters().to_vec(), sys.channels().to_vec()).unwrap()
+}
+
+/// The capped sweep of the branch and bound leaves a gap only around the resonance (1 rad/s)
+/// even when a fast pole (1e7 rad/s) puts the top of the frequency grid at 1e9 rad/s: the
+/// scan that ends a gap starts where the bound went over the cap (it started at 1e-6 × the
+/// grid top, 1000 rad/s here, and the gap ran to there).
+#[test]
+fn a_fast_pole_does_not_widen_the_gaps_of_the_branch_and_bound() {
+    use skychain_runtime::robust::SplitOptions;
+    let base = lightly_damped_system(4);
+    let scale = robust_stability(&base, &RobstabOptions::default())
+        .unwrap()
+        .lower
+        / 0.9;
+    let sys = with_fast_pole(&widened(&base, scale), 1e7);
+    let opts = RobstabOptions {
+        split: SplitOptions {
+            max_boxes: 64,
+            tolerance: 0.05,
+        },
+        ..Default::default()
+    };
+    let rs = robust_stability(&sys, &opts).unwrap();
+    let split = rs.split.as_ref().expect("the box was split");
+    assert!(split.certified(), "{split:?}");
+    let gaps = &rs.certificate.gaps;
+    assert!(!gaps.is_empty());
+    for g in gaps {
+        assert!(g.lo > 0.5 && g.hi < 2.0, "gap [{}, {}] rad/s", g.lo, g.hi);
+    }
+}

@@ -226,6 +226,7 @@ pub(crate) fn certify<P: BoundProblem>(
     // 1. Peak of the per-frequency bound on a grid, then a golden-section refinement.
     let mut grid = peak_grid(sys)?;
     let grid_top = grid.last().copied().unwrap_or(0.0);
+    let grid_low = grid.iter().copied().find(|&w| w > 0.0).unwrap_or(1e-6);
     grid.retain(|&w| w >= sweep.from && w <= sweep.to);
     grid.extend([sweep.from, sweep.to]);
     grid.sort_by(f64::total_cmp);
@@ -330,7 +331,15 @@ pub(crate) fn certify<P: BoundProblem>(
         let first = problem.bound(&m, warm.as_deref(), target, abandon)?;
         if capped && over(&first) {
             // A gap from the frontier to where the bound is back under the cap.
-            let (gap, resume) = scan_gap(problem, front, w0, first, sweep, grid_top, target)?;
+            let (gap, resume) = scan_gap(
+                problem,
+                front,
+                w0,
+                first,
+                sweep,
+                (grid_low, grid_top),
+                target,
+            )?;
             gaps.push(gap);
             match resume {
                 Some((w, theta)) => {
@@ -457,24 +466,28 @@ type Resume = Option<(f64, Vec<f64>)>;
 
 /// The gap a capped sweep leaves from its frontier `front`, where the bound `first` at
 /// `w0 ≥ front` exceeds the cap: scans up geometrically (relative steps from 0.1 %,
-/// doubling up to 10 %; each bound warm-started from the previous one, and retried from the
-/// neutral scalings when over the cap) to the first frequency whose bound is under the cap,
-/// which is returned with its scalings to resume the sweep from; `None` when there is none
-/// up to the sweep's end (past `grid_top`, the top of the peak grid, the gap runs to `∞`).
+/// doubling up to 10 %; each bound warm-started from the previous one) to the first
+/// frequency whose bound is under the cap, which is returned with its scalings to resume
+/// the sweep from; `None` when there is none up to the sweep's end (past `grid_top`, the
+/// top of the peak grid, the gap runs to `∞`).
+/// The scan starts at `w0`, or at `grid_low` (the lowest positive frequency of the peak
+/// grid) when `w0 = 0`.
 fn scan_gap<P: BoundProblem>(
     problem: &P,
     front: f64,
     w0: f64,
     first: Option<super::bounds::FrequencyBound>,
     sweep: Sweep,
-    grid_top: f64,
+    (grid_low, grid_top): (f64, f64),
     target: f64,
 ) -> Result<(Gap, Resume), RobustError> {
     let value =
         |b: &Option<super::bounds::FrequencyBound>| b.as_ref().map_or(f64::INFINITY, |b| b.value);
     let (mut worst, mut worst_omega) = (value(&first), w0);
     let mut warm = first.map(|b| b.theta);
-    let (mut w, mut step) = (w0.max(1e-6 * grid_top.max(1e-6)), 1e-3);
+    // (A floor relative to the top of the grid, as before, jumped over whole decades when
+    // the model has fast poles: FIREBall's first gap ran from 0.25 to 2.97 rad/s.)
+    let (mut w, mut step) = (if w0 > 0.0 { w0 } else { grid_low }, 1e-3);
     loop {
         w *= 1.0 + step;
         step = (2.0 * step).min(0.1);
@@ -487,16 +500,12 @@ fn scan_gap<P: BoundProblem>(
             };
             return Ok((gap, None));
         }
-        let m = problem.response(w)?;
-        let mut b = problem.bound(&m, warm.as_deref(), target.min(sweep.cap), sweep.abandon())?;
-        if warm.is_some() && value(&b) > sweep.threshold() {
-            // The scalings of the gap's peak are a poor start away from it (the optimiser
-            // stalls near them): retry from the neutral scalings before widening the gap.
-            let c = problem.bound(&m, None, target.min(sweep.cap), sweep.abandon())?;
-            if value(&c) < value(&b) {
-                b = c;
-            }
-        }
+        let b = problem.bound(
+            &problem.response(w)?,
+            warm.as_deref(),
+            target.min(sweep.cap),
+            sweep.abandon(),
+        )?;
         let v = value(&b);
         if let Some(b) = b.as_ref().filter(|_| v <= sweep.threshold()) {
             let gap = Gap {
