@@ -491,10 +491,23 @@ pub fn run(args: &RobustArgs) -> Result<ExitCode, String> {
             } else {
                 "not certified within the sub-box budget"
             };
+            // A sub-box the branch and bound left over 1 has no certified level (its sweep
+            // stopped at the first bound over 1): the largest bound met is shown instead.
+            let met = b
+                .bands
+                .iter()
+                .flat_map(|band| &band.boxes)
+                .filter(|sb| sb.level() > 1.0)
+                .map(|sb| sb.certificate.peak_value)
+                .fold(f64::NEG_INFINITY, f64::max);
+            let level = if b.level.is_finite() || !met.is_finite() {
+                format!("μ bound {}", bound_text(b.level))
+            } else {
+                format!("largest bound met {}", bound_text(met))
+            };
             println!(
-                "  branch and bound over {} × the declared ranges: {outcome} (μ bound {} over {} sub-boxes in {} band(s))",
+                "  branch and bound over {} × the declared ranges: {outcome} ({level} over {} sub-boxes in {} band(s))",
                 bound_text(split.scale),
-                bound_text(b.level),
                 b.nboxes(),
                 b.bands.len()
             );
