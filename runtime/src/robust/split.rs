@@ -116,10 +116,10 @@ const MIN_WIDTH: f64 = 1e-3;
 /// The branch and bound of the module documentation. `root` is the certificate of the whole
 /// box capped at `goal`; a sub-box sweep stops once its level would exceed `give_up`
 /// ([`Sweep::give_up`]: `goal` when only whether the bound is under it matters, `∞` when a
-/// finite bound of a box the budget leaves unsplit is wanted); `certify_box` certifies a restricted system over a sweep (a band,
-/// uncapped); `bound_at` is the per-frequency bound of a restricted system at ω (`+∞` when
-/// infinite), used to choose the split parameter (it only ranks the candidates: cheaper
-/// scalings than the certificate's will do).
+/// finite bound of a box the budget leaves unsplit is wanted); `certify_box` certifies a
+/// restricted system over a sweep (a band, uncapped); `bound_at` is the per-frequency bound
+/// of a restricted system at ω (`+∞` when infinite), used to choose the split parameter (it
+/// only ranks the candidates: cheaper scalings than the certificate's will do).
 pub(crate) fn split_bound<C, B>(
     sys: &UncertainSystem,
     goal: f64,
