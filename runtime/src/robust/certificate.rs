@@ -204,7 +204,9 @@ pub(crate) fn peak_grid(sys: &StateSpace) -> Result<Vec<f64>, RobustError> {
 /// under `known_lower · (1 + margin)` could be (or needs to be) certified. With a finite cap, a frequency
 /// whose bound exceeds the cap (divided by [`CAP_SLACK`]) starts a [`Gap`], which ends at
 /// the first frequency of a geometric scan (steps from 0.1 % growing to 10 %) whose bound is
-/// back under it; the level is that of the covered frequencies.
+/// back under it; the level is that of the covered frequencies. Under a finite
+/// [`Sweep::give_up`], the first bound that would raise the level over it ends the sweep,
+/// on the peak grid, in the peak's refinement or in the sweep itself.
 pub(crate) fn certify<P: BoundProblem>(
     problem: &P,
     margin: f64,
@@ -256,6 +258,12 @@ pub(crate) fn certify<P: BoundProblem>(
             |acc, (k, &v)| if v > acc.1 { (k, v) } else { acc },
         );
     let mut peak_omega = grid[kmax];
+    // A bound over what the sweep is asked to certify ends it: no refinement can lower the
+    // level it forces (a branch and bound splits the box on the first such bound).
+    let gives_up = |f: f64| f.max(known_lower) * (1.0 + margin) > sweep.give_up;
+    if gives_up(peak) {
+        return Ok(Certificate::given_up(peak_omega, peak));
+    }
     if kmax > 0
         && kmax + 1 < grid.len()
         && grid[kmax + 1].is_finite()
@@ -276,20 +284,33 @@ pub(crate) fn certify<P: BoundProblem>(
         let (mut a, mut b) = (grid[kmax - 1].ln(), grid[kmax + 1].ln());
         let r = 0.5 * (5f64.sqrt() - 1.0);
         let (mut x1, mut x2) = (b - r * (b - a), a + r * (b - a));
+        // A refined value over the give-up level (and not a gap's, under a cap) ends the
+        // sweep there.
+        let ends = |f: f64| gives_up(f) && !(capped && f > sweep.threshold());
         let (mut f1, mut f2) = (eval(x1)?, eval(x2)?);
+        for (x, f) in [(x1, f1), (x2, f2)] {
+            if ends(f) {
+                return Ok(Certificate::given_up(x.exp(), f));
+            }
+        }
         for _ in 0..30 {
-            if f1 > f2 {
+            let (x, f) = if f1 > f2 {
                 b = x2;
                 x2 = x1;
                 f2 = f1;
                 x1 = b - r * (b - a);
                 f1 = eval(x1)?;
+                (x1, f1)
             } else {
                 a = x1;
                 x1 = x2;
                 f1 = f2;
                 x2 = a + r * (b - a);
                 f2 = eval(x2)?;
+                (x2, f2)
+            };
+            if ends(f) {
+                return Ok(Certificate::given_up(x.exp(), f));
             }
         }
         for (x, f) in [(x1, f1), (x2, f2)] {
@@ -305,9 +326,6 @@ pub(crate) fn certify<P: BoundProblem>(
     }
     let floor = 1e-12;
     let mut level = (peak.max(known_lower) * (1.0 + margin)).max(floor);
-    if level > sweep.give_up {
-        return Ok(Certificate::given_up(peak_omega, peak));
-    }
     // 2. The sweep.
     let mut intervals = Vec::new();
     let mut gaps = Vec::new();
