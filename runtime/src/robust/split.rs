@@ -16,7 +16,9 @@
 //! largest sub-box bound over the band exceeds the goal and the box budget allows, the worst
 //! sub-box is split in two halves along the parameter for which the larger of the halves'
 //! per-frequency bounds at its critical frequency is smallest (the widest on ties or when
-//! none is finite), and both halves are certified over the band (when only whether the
+//! none is finite; the candidates are all the parameters at the whole box and every few
+//! levels of splitting, otherwise the few its parent ranked best), and both halves are
+//! certified over the band (when only whether the
 //! bound is under the goal matters, as for the stability margin, a half's sweep stops at
 //! the first bound above it: that half is split again whatever its level; the worst box is
 //! the one of highest level, then of highest bound met). A sub-box whose centre is
@@ -113,6 +115,24 @@ impl SplitBound {
 /// Sub-boxes narrower than this (in normalised units) are not split further.
 const MIN_WIDTH: f64 = 1e-3;
 
+/// A sub-box ranks only the parameters its parent ranked best, this many of them: each
+/// candidate costs two per-frequency bounds, and on a model of many parameters (FIREBall:
+/// 18 candidates, 36 bounds of a 157-channel Δ, three quarters of a split's time) most of
+/// them barely move the bound.
+const SHORTLIST: usize = 6;
+
+/// Every this many levels of splitting a sub-box ranks all the parameters again (from the
+/// whole box, level 0), so that one that matters only in a smaller box is not missed.
+const FULL_RANKING_EVERY: usize = 4;
+
+/// A sub-box of the partition being built: its depth (splits from the whole box) and the
+/// candidates its ranking is restricted to (`None`: all of them).
+struct Node {
+    sub: SubBox,
+    depth: usize,
+    shortlist: Option<Vec<usize>>,
+}
+
 /// The branch and bound of the module documentation. `root` is the certificate of the whole
 /// box capped at `goal`; a sub-box sweep stops once its level would exceed `give_up`
 /// ([`Sweep::give_up`]: `goal` when only whether the bound is under it matters, `∞` when a
@@ -183,20 +203,24 @@ where
         give_up,
     };
     // The whole box over the band: above the cap somewhere, first to be split.
-    let mut boxes = vec![SubBox {
-        lo: vec![-1.0; k],
-        hi: vec![1.0; k],
-        certificate: Certificate::infinite(gap.omega),
+    let mut boxes = vec![Node {
+        sub: SubBox {
+            lo: vec![-1.0; k],
+            hi: vec![1.0; k],
+            certificate: Certificate::infinite(gap.omega),
+        },
+        depth: 0,
+        shortlist: None,
     }];
-    let band = |boxes: Vec<SubBox>| Band {
+    let band = |boxes: Vec<Node>| Band {
         lo: gap.lo,
         hi: gap.hi,
-        boxes,
+        boxes: boxes.into_iter().map(|n| n.sub).collect(),
     };
     while boxes.len() < max_boxes {
         // The worst sub-box: the highest level, then (among those given up, level ∞) the
         // highest bound met.
-        let key = |b: &SubBox| (b.level(), b.certificate.peak_value);
+        let key = |n: &Node| (n.sub.level(), n.sub.certificate.peak_value);
         let worst = (0..boxes.len())
             .max_by(|&i, &j| {
                 let (a, b) = (key(&boxes[i]), key(&boxes[j]));
@@ -205,13 +229,21 @@ where
                     .then(j.cmp(&i))
             })
             .expect("at least one box");
-        if boxes[worst].level() <= goal {
+        if boxes[worst].sub.level() <= goal {
             break;
         }
-        let parent = &boxes[worst];
-        let candidates: Vec<usize> = (0..k)
-            .filter(|&i| reps[i] > 0 && parent.hi[i] - parent.lo[i] > MIN_WIDTH)
-            .collect();
+        let node = &boxes[worst];
+        let parent = &node.sub;
+        let splittable = |i: usize| reps[i] > 0 && parent.hi[i] - parent.lo[i] > MIN_WIDTH;
+        let mut candidates: Vec<usize> = match &node.shortlist {
+            Some(list) if node.depth % FULL_RANKING_EVERY != 0 => {
+                list.iter().copied().filter(|&i| splittable(i)).collect()
+            }
+            _ => Vec::new(),
+        };
+        if candidates.is_empty() {
+            candidates = (0..k).filter(|&i| splittable(i)).collect();
+        }
         if candidates.is_empty() {
             break;
         }
@@ -237,16 +269,22 @@ where
             })
             .collect::<Result<_, _>>()?;
         let width = |i: usize| parent.hi[i] - parent.lo[i];
-        let pick = (0..candidates.len())
-            .min_by(|&a, &b| {
-                let (sa, sb) = (scores[a], scores[b]);
-                let key = |s: f64| if s.is_finite() { s } else { f64::MAX };
-                key(sa)
-                    .total_cmp(&key(sb))
-                    .then(width(candidates[b]).total_cmp(&width(candidates[a])))
-            })
-            .map(|j| candidates[j])
-            .expect("a candidate");
+        let mut order: Vec<usize> = (0..candidates.len()).collect();
+        order.sort_by(|&a, &b| {
+            let (sa, sb) = (scores[a], scores[b]);
+            let key = |s: f64| if s.is_finite() { s } else { f64::MAX };
+            key(sa)
+                .total_cmp(&key(sb))
+                .then(width(candidates[b]).total_cmp(&width(candidates[a])))
+                .then(a.cmp(&b))
+        });
+        let pick = candidates[order[0]];
+        let shortlist: Vec<usize> = order
+            .iter()
+            .take(SHORTLIST)
+            .map(|&j| candidates[j])
+            .collect();
+        let depth = node.depth + 1;
         let parts = halves(pick);
         let mut children = Vec::with_capacity(2);
         for (lo, hi) in parts {
@@ -263,14 +301,109 @@ where
                 }
                 other => other?,
             };
-            children.push(SubBox {
-                lo,
-                hi,
-                certificate,
+            children.push(Node {
+                sub: SubBox {
+                    lo,
+                    hi,
+                    certificate,
+                },
+                depth,
+                shortlist: Some(shortlist.clone()),
             });
         }
         boxes.remove(worst);
         boxes.extend(children);
     }
     Ok((band(boxes), None))
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    use faer::Mat;
+
+    use super::*;
+    use crate::StateSpace;
+    use crate::uncertain::UncertainParameter;
+
+    /// Ten parameters, one Δ channel each, on a stable one-state system (every sub-box
+    /// centre is stable).
+    fn ten_parameters() -> UncertainSystem {
+        let k = 10;
+        let m = StateSpace::new(
+            Mat::from_fn(1, 1, |_, _| -1.0),
+            Mat::from_fn(1, k, |_, _| 0.1),
+            Mat::from_fn(k, 1, |_, _| 0.1),
+            Mat::zeros(k, k),
+        )
+        .unwrap();
+        let params = (0..k)
+            .map(|i| UncertainParameter {
+                name: format!("p{i}"),
+                unit: String::new(),
+                nominal: 0.0,
+                lower: -1.0,
+                upper: 1.0,
+                angle: false,
+            })
+            .collect();
+        UncertainSystem::new(m, params, (0..k).collect()).unwrap()
+    }
+
+    /// A bound that the first parameter's half-width `w₀` dominates: `0.1 + 1.8 w₀^{1/4}`
+    /// plus `0.01` per unit half-width of the others (read off the restricted system's
+    /// physical ranges). Over 1 until `w₀ = 1/32`: five levels of splitting along `p0`.
+    fn model_bound(s: &UncertainSystem) -> f64 {
+        let w: Vec<f64> = s
+            .parameters()
+            .iter()
+            .map(|p| 0.5 * (p.upper - p.lower))
+            .collect();
+        0.1 + 1.8 * w[0].powf(0.25) + 0.01 * w[1..].iter().sum::<f64>()
+    }
+
+    #[test]
+    fn sub_boxes_rank_their_parents_shortlist_and_all_parameters_every_few_levels() {
+        let sys = ten_parameters();
+        let fixed = |level: f64| Certificate {
+            level,
+            peak_omega: 1.0,
+            peak_value: level,
+            intervals: Vec::new(),
+            gaps: Vec::new(),
+        };
+        let mut root = fixed(0.5);
+        root.gaps.push(Gap {
+            lo: 0.5,
+            hi: 2.0,
+            omega: 1.0,
+            value: model_bound(&sys),
+        });
+        let calls = AtomicUsize::new(0);
+        let out = split_bound(
+            &sys,
+            1.0,
+            1.0,
+            &root,
+            64,
+            |s, _| Ok(fixed(model_bound(s))),
+            |s, _| {
+                calls.fetch_add(1, Ordering::Relaxed);
+                Ok(model_bound(s))
+            },
+        )
+        .unwrap();
+        assert!(out.level <= 1.0, "{}", out.level);
+        let boxes = &out.bands[0].boxes;
+        assert_eq!(boxes.len(), 32);
+        for b in boxes {
+            assert!((b.hi[0] - b.lo[0] - 2.0 / 32.0).abs() < 1e-12, "{b:?}");
+            assert!((1..10).all(|i| b.lo[i] == -1.0 && b.hi[i] == 1.0), "{b:?}");
+        }
+        // Two bounds per candidate: the whole box ranks all 10 parameters, the 14 boxes of
+        // levels 1–3 the 6 of their parent's shortlist, the 16 of level 4 all 10 again
+        // (with all ten at every split: 31 × 20 = 620).
+        assert_eq!(calls.load(Ordering::Relaxed), 20 + 14 * 12 + 16 * 20);
+    }
 }
