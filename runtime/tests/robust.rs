@@ -503,6 +503,40 @@ fn splitting_the_box_tightens_a_conservative_bound() {
         let g = skychain_runtime::norms::hinf_norm(&sys.at_delta(&d).unwrap()).unwrap();
         assert!(g.value <= ws.upper, "{d:?}: {} > {}", g.value, ws.upper);
     }
+    // A zero tolerance and a budget of one split leave a half over the goal (the lower
+    // bound itself: a certified level exceeds it by the margin at least): its sweep gave
+    // up at the goal while splitting, and is then certified to its own, finite, level.
+    let one = WcGainOptions {
+        split: SplitOptions {
+            max_boxes: 2,
+            tolerance: 0.0,
+        },
+        ..Default::default()
+    };
+    let w2 = worst_case_gain(&sys, &one).unwrap();
+    let split = w2.split.as_ref().expect("the box was split");
+    let goal = w2.lower;
+    let levels: Vec<f64> = split
+        .bands
+        .iter()
+        .flat_map(|b| b.boxes.iter().map(|x| x.level()))
+        .collect();
+    assert!(
+        levels.iter().all(|l| l.is_finite()) && levels.iter().any(|&l| l > goal),
+        "{levels:?} (goal {goal})"
+    );
+    assert!(
+        w2.upper.is_finite() && w2.upper >= ws.upper && w2.upper >= w2.lower,
+        "[{}, {}] vs {}",
+        w2.lower,
+        w2.upper,
+        ws.upper
+    );
+    for j in 0..50 {
+        let d = skychain_runtime::robust::sample_delta(k, 7, j);
+        let g = skychain_runtime::norms::hinf_norm(&sys.at_delta(&d).unwrap()).unwrap();
+        assert!(g.value <= w2.upper, "{d:?}: {} > {}", g.value, w2.upper);
+    }
 }
 
 /// Two lightly damped modes (ζ = 0.005 near 1 rad/s) and four non-symmetric stiffness

@@ -18,10 +18,11 @@
 //! per-frequency bounds at its critical frequency is smallest (the widest on ties or when
 //! none is finite; the candidates are all the parameters at the whole box and every few
 //! levels of splitting, otherwise the few its parent ranked best), and both halves are
-//! certified over the band (when only whether the
-//! bound is under the goal matters, as for the stability margin, a half's sweep stops at
-//! the first bound above it: that half is split again whatever its level; the worst box is
-//! the one of highest level, then of highest bound met). A sub-box whose centre is
+//! certified over the band (a half's sweep stops at the first bound above the goal: that
+//! half is split again whatever its level; the worst box is the one of highest level, then
+//! of highest bound met; where a finite bound of every box is wanted, as for the worst-case
+//! gain, the leaves left over the goal are certified to their own level at the end,
+//! [`certify_given_up`]). A sub-box whose centre is
 //! unstable (a pole right of the imaginary axis by more than rounding, the test of
 //! [`super::destabilise`]'s rays) ends the search: the box is not robustly stable, and the
 //! centre is the witness.
@@ -135,8 +136,8 @@ struct Node {
 
 /// The branch and bound of the module documentation. `root` is the certificate of the whole
 /// box capped at `goal`; a sub-box sweep stops once its level would exceed `give_up`
-/// ([`Sweep::give_up`]: `goal` when only whether the bound is under it matters, `∞` when a
-/// finite bound of a box the budget leaves unsplit is wanted); `certify_box` certifies a
+/// ([`Sweep::give_up`]: `goal`, such a box being split anyway, or `∞` for a finite level
+/// of every sub-box, at the cost of a full sweep of each); `certify_box` certifies a
 /// restricted system over a sweep (a band, uncapped); `bound_at` is the per-frequency bound
 /// of a restricted system at ω (`+∞` when infinite), used to choose the split parameter (it
 /// only ranks the candidates: cheaper scalings than the certificate's will do).
@@ -178,6 +179,53 @@ where
         bands,
         unstable_point: None,
     })
+}
+
+/// Certifies, over their band and to their own level, the sub-boxes of `bound` whose sweep
+/// gave up ([`Sweep::give_up`]) and that the box budget left unsplit, then recomputes the
+/// level (`root_level`: that of the whole box outside the bands). A branch and bound that
+/// wants a finite bound of every box (the worst-case gain) gives up at the goal while it
+/// splits, so that a box it splits anyway costs only the first bound over the goal, and
+/// pays for the full sweep of the leaves only. A box that is infinite (no scalings prove
+/// well-posedness somewhere in the band) stays so.
+pub(crate) fn certify_given_up<C>(
+    sys: &UncertainSystem,
+    bound: &mut SplitBound,
+    root_level: f64,
+    certify_box: C,
+) -> Result<(), RobustError>
+where
+    C: Fn(&UncertainSystem, Sweep) -> Result<Certificate, RobustError> + Sync,
+{
+    for band in &mut bound.bands {
+        let sweep = Sweep {
+            from: band.lo,
+            to: band.hi,
+            cap: f64::INFINITY,
+            give_up: f64::INFINITY,
+        };
+        for b in band
+            .boxes
+            .iter_mut()
+            .filter(|b| b.level().is_infinite() && b.certificate.peak_value.is_finite())
+        {
+            let sub = sys.restricted(&b.lo, &b.hi)?;
+            b.certificate = match certify_box(&sub, sweep) {
+                Err(RobustError::CertificationIncomplete { omega, .. }) => {
+                    Certificate::infinite(omega)
+                }
+                other => other?,
+            };
+        }
+    }
+    if bound.unstable_point.is_none() {
+        bound.level = bound
+            .bands
+            .iter()
+            .map(Band::level)
+            .fold(root_level, f64::max);
+    }
+    Ok(())
 }
 
 /// The partition of one gap (see the module documentation), and an unstable sub-box centre

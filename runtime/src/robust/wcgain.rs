@@ -21,7 +21,7 @@ use super::kyp::Multiplier;
 use super::montecarlo::{box_vertices, sample_delta};
 use super::scalings::{RealBlocks, ScalingPlan, ScalingStructure};
 use super::small::CMat;
-use super::split::{SplitBound, SplitOptions, split_bound};
+use super::split::{SplitBound, SplitOptions, certify_given_up, split_bound};
 use crate::StateSpace;
 use crate::freqresp::FrequencyEvaluator;
 use crate::scaling::equilibrate;
@@ -314,27 +314,31 @@ pub fn worst_case_gain(
     out.upper_omega = cert.gaps.first().map_or(cert.peak_omega, |g| g.omega);
     if splitting && !cert.gaps.is_empty() {
         let ranking = super::robstab::ranking_scalings(sys, opts.scalings);
-        let split = split_bound(
+        let certify_box = |sub: &UncertainSystem, band: Sweep| {
+            certify(
+                &WcProblem::new(sub, opts.scalings)?,
+                opts.margin,
+                opts.max_intervals,
+                lower,
+                band,
+            )
+        };
+        // A sub-box over the goal is split whatever its level: its sweep stops there, and
+        // the leaves the budget leaves over the goal are certified to their level after.
+        let mut split = split_bound(
             sys,
             goal,
-            f64::INFINITY,
+            goal,
             &cert,
             opts.split.max_boxes,
-            |sub, band| {
-                certify(
-                    &WcProblem::new(sub, opts.scalings)?,
-                    opts.margin,
-                    opts.max_intervals,
-                    lower,
-                    band,
-                )
-            },
+            certify_box,
             |sub, omega| {
                 let problem = WcProblem::new(sub, ranking)?;
                 let b = problem.bound(&problem.response(omega)?, None, 0.0, f64::INFINITY)?;
                 Ok(b.map_or(f64::INFINITY, |b| b.value))
             },
         )?;
+        certify_given_up(sys, &mut split, cert.level, certify_box)?;
         out.upper = split.level;
         if let Some(b) = split
             .bands
