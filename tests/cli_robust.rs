@@ -155,3 +155,32 @@ fn text_output_and_errors() {
     assert!(!out.status.success());
     assert!(out.stdout.is_empty());
 }
+
+/// FIREBall with the file's K2: the branch and bound certifies the declared box robustly
+/// stable (the whole box's bound alone certifies only the box shrunk to 48 % about the
+/// nominal). Measured on 2 cores: 65 min (a 12-min capped sweep of the whole box, then 33
+/// sub-boxes over five frequency bands, 24 of them in the band of the pendulum modes).
+#[test]
+#[ignore = "heavy: about an hour on 2 cores"]
+fn fireball_declared_box_is_certified_robustly_stable() {
+    let v = json(&[
+        "robust",
+        "models/fireball.chain",
+        "--requirement",
+        "gamma3",
+        "--no-upper",
+        "--split",
+        "64",
+        "--json",
+    ]);
+    let sm = &v["stability_margin"];
+    assert_eq!(f(&sm["lower"]), 1.0, "{sm}");
+    // A destabilising point beyond the box, checked by its poles (2.35–2.44 in the runs).
+    let upper = f(&sm["upper"]);
+    assert!((1.05..3.0).contains(&upper), "{sm}");
+    // The bound is largest near the pendulum modes.
+    let mu_omega = f(&sm["mu_omega"]);
+    assert!((0.2..0.35).contains(&mu_omega), "{sm}");
+    let boxes = sm["boxes"].as_u64().unwrap();
+    assert!((2..=5 * 64).contains(&boxes), "{sm}");
+}
