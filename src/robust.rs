@@ -60,15 +60,20 @@ pub struct RobustArgs {
     /// Analyse only this requirement (repeatable; default: all).
     #[arg(long = "requirement", value_name = "NAME")]
     requirements: Vec<String>,
-    /// Branch and bound: where the whole box's bound is more than 5 % above the lower one,
-    /// split the parameter box into at most this many sub-boxes per frequency band, each
-    /// certified over that band only (1: the whole box only). For the worst-case gains this
-    /// tightens the upper bounds; for the stability margin it certifies the declared box
-    /// (or, when a destabilising point lies inside it, the box 5 % inside that point), or
-    /// finds a closer destabilising point at a sub-box centre.
+    /// Branch and bound: where the whole box's bound is more than the tolerance (5 %) above
+    /// the lower one, split the parameter box into at most this many sub-boxes per frequency
+    /// band, each certified over that band only (1: the whole box only). For the worst-case
+    /// gains this tightens the upper bounds; for the stability margin it certifies the
+    /// declared box (or, when a destabilising point lies inside it, the box the tolerance
+    /// inside that point), or finds a closer destabilising point at a sub-box centre.
     #[arg(long, value_name = "BOXES", default_value_t = 1,
           value_parser = clap::value_parser!(u32).range(1..))]
     split: u32,
+    /// Relative gap `upper ≤ lower · (1 + tolerance)` the branch and bound of `--split`
+    /// aims at (MATLAB `wcgain`'s relative tolerance): a larger one asks less of the upper
+    /// bounds, and costs fewer sub-boxes.
+    #[arg(long, value_name = "FRACTION", default_value_t = 0.05)]
+    tolerance: f64,
     /// Seed of the random starts and directions (same seed, same result).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -313,6 +318,12 @@ struct RequirementResult {
 
 pub fn run(args: &RobustArgs) -> Result<ExitCode, String> {
     let start = Instant::now();
+    if !(args.tolerance >= 0.0 && args.tolerance.is_finite()) {
+        return Err(format!(
+            "--tolerance must be a finite fraction ≥ 0, got {}",
+            args.tolerance
+        ));
+    }
     let plant = load_plant(&args.file)?;
     if plant.requirements.is_empty() {
         return Err(format!(
@@ -362,7 +373,7 @@ pub fn run(args: &RobustArgs) -> Result<ExitCode, String> {
             seed: args.seed,
             split: SplitOptions {
                 max_boxes: args.split as usize,
-                ..SplitOptions::default()
+                tolerance: args.tolerance,
             },
             ..RobstabOptions::default()
         };
@@ -386,7 +397,7 @@ pub fn run(args: &RobustArgs) -> Result<ExitCode, String> {
             upper_bound: !args.no_upper,
             split: SplitOptions {
                 max_boxes: args.split as usize,
-                ..SplitOptions::default()
+                tolerance: args.tolerance,
             },
             ..WcGainOptions::default()
         };

@@ -151,9 +151,42 @@ fn text_output_and_errors() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--split"), "{err}");
 
+    let out = skychain(&["robust", path.to_str().unwrap(), "--tolerance=-0.1"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--tolerance must be a finite fraction"),
+        "{err}"
+    );
+
     let out = skychain(&["robust", "tests/models/run/missing.chain", "--json"]);
     assert!(!out.status.success());
     assert!(out.stdout.is_empty());
+}
+
+/// `--tolerance` reaches the branch and bound (`asymmetric.chain`, whose whole-box bound is
+/// within 0.2 % of the attained gain 0.8): at the default 5 % the whole box does, at 0 every
+/// certified level exceeds the goal (the lower bound itself) by the margin at least, so the
+/// box is split up to the budget, and the leaves over the goal still get finite levels.
+#[test]
+fn a_zero_tolerance_splits_the_box_up_to_the_budget() {
+    let path = model("asymmetric.chain");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["robust", path.to_str().unwrap(), "--no-stability", "--json"];
+        args.extend_from_slice(extra);
+        let v = json(&args);
+        let r = v["requirements"][0].clone();
+        (f(&r["lower"]), f(&r["upper"]), r["boxes"].as_u64().unwrap())
+    };
+    let (lo, up, boxes) = run(&["--split", "3"]);
+    assert!(
+        lo <= up && up <= 1.05 * lo && boxes == 1,
+        "[{lo}, {up}], {boxes} boxes"
+    );
+    let (lo0, up0, boxes0) = run(&["--split", "3", "--tolerance", "0"]);
+    assert_eq!(lo0, lo);
+    assert!(lo0 <= up0 && up0 <= 1.05 * lo0, "[{lo0}, {up0}]");
+    assert_eq!(boxes0, 4, "the whole box and 3 sub-boxes");
 }
 
 /// FIREBall with the file's K2: the branch and bound certifies the declared box robustly
