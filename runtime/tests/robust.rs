@@ -498,11 +498,7 @@ fn splitting_the_box_tightens_a_conservative_bound() {
         }
     }
     // And the whole bound holds everywhere.
-    for j in 0..50 {
-        let d = skychain_runtime::robust::sample_delta(k, 7, j);
-        let g = skychain_runtime::norms::hinf_norm(&sys.at_delta(&d).unwrap()).unwrap();
-        assert!(g.value <= ws.upper, "{d:?}: {} > {}", g.value, ws.upper);
-    }
+    assert_bounds_sampled_gains(&sys, ws.upper);
     // A zero tolerance and a budget of one split leave a half over the goal (the lower
     // bound itself: a certified level exceeds it by the margin at least): its sweep gave
     // up at the goal while splitting, and is then certified to its own, finite, level.
@@ -532,10 +528,16 @@ fn splitting_the_box_tightens_a_conservative_bound() {
         w2.upper,
         ws.upper
     );
+    assert_bounds_sampled_gains(&sys, w2.upper);
+}
+
+/// `upper` is at least the H∞ norm of `sys` at 50 seeded points of its box.
+fn assert_bounds_sampled_gains(sys: &UncertainSystem, upper: f64) {
+    let k = sys.parameters().len();
     for j in 0..50 {
         let d = skychain_runtime::robust::sample_delta(k, 7, j);
         let g = skychain_runtime::norms::hinf_norm(&sys.at_delta(&d).unwrap()).unwrap();
-        assert!(g.value <= w2.upper, "{d:?}: {} > {}", g.value, w2.upper);
+        assert!(g.value <= upper, "{d:?}: {} > {}", g.value, upper);
     }
 }
 
