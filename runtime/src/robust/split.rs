@@ -118,7 +118,7 @@ const MIN_WIDTH: f64 = 1e-3;
 
 /// A sub-box ranks only the parameters its parent ranked best, this many of them: each
 /// candidate costs two per-frequency bounds, and on a model of many parameters (FIREBall:
-/// 18 candidates, 36 bounds of a 157-channel Δ, three quarters of a split's time) most of
+/// 19 candidates, 38 bounds of a 157-channel Δ, three quarters of a split's time) most of
 /// them barely move the bound.
 const SHORTLIST: usize = 6;
 
