@@ -114,6 +114,39 @@ fn initial_parameters_reproduce_the_initial_blocks() {
     assert!((d[(1, 1)] - 1.0 / 0.3).abs() < 1e-12 && d[(0, 1)] == 0.0);
 }
 
+/// A scalar may start at a bound (a tuned value that reached it and was written back): it
+/// starts `BOUND_START_FRACTION` of the range inside, finite, on every kind of range; a value
+/// outside the range is still an error.
+#[test]
+fn a_scalar_at_its_bound_starts_just_inside_it() {
+    use super::tunable::BOUND_START_FRACTION as F;
+    let cases: [(f64, f64, f64, f64); 6] = [
+        // (value, lower, upper, value it starts at)
+        (1e-3, 1e-3, 1.0, 1e-3 * 1e3_f64.powf(F)),
+        (1.0, 1e-3, 1.0, 1e-3 * 1e3_f64.powf(1.0 - F)),
+        (-1.0, -1.0, 1.0, -1.0 + 2.0 * F),
+        (1.0, -1.0, 1.0, 1.0 - 2.0 * F),
+        (2.0, 2.0, f64::INFINITY, 2.0 + F),
+        (-2.0, f64::NEG_INFINITY, -2.0, -2.0 - F),
+    ];
+    for (value, lower, upper, want) in cases {
+        let b = TunableBlock::scalar("p", value, lower, upper, 1, false).expect("valid block");
+        let th = b.initial_parameters(0.0).expect("a start at the bound");
+        assert!(
+            th[0].is_finite(),
+            "{value} in [{lower}, {upper}]: θ = {}",
+            th[0]
+        );
+        let p = b.scalar_value(&th).expect("scalar");
+        assert!(
+            (p - want).abs() <= 1e-9 * want.abs().max(1.0) && p != value,
+            "{value} in [{lower}, {upper}] starts at {p}, not {want}"
+        );
+    }
+    assert!(TunableBlock::scalar("p", 0.999e-3, 1e-3, 1.0, 1, false).is_err());
+    assert!(TunableBlock::scalar("p", 0.5, 1.0, 1.0, 1, false).is_err());
+}
+
 #[test]
 fn stable_transfer_function_poles_respect_the_margin() {
     let margin = 0.2;

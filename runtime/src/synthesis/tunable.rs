@@ -126,7 +126,8 @@ pub enum BlockKind {
     },
     /// A bounded scalar entering the plant as `p · I_repeat` (or `(1/p) · I_repeat`).
     Scalar {
-        /// Initial value, strictly inside the bounds.
+        /// Initial value, within the bounds (a value at a finite bound starts
+        /// `BOUND_START_FRACTION` = 1e-6 of the range inside it: the parametrisation is open).
         value: f64,
         /// Lower bound (may be `−∞`).
         lower: f64,
@@ -353,6 +354,11 @@ fn companion(num: &[f64], den: &[f64]) -> (BlockMatrices, Vec<BlockMatrices>, Ve
     (m, dnum, dden)
 }
 
+/// How far inside its range a scalar that starts at a bound starts (a fraction of the
+/// range: in `ln p` for a positive bounded scalar). A tuned value that reached its bound and
+/// was written back (e.g. `tau = 1 ms in [1 ms, 1 s]`) is so a valid start.
+pub(crate) const BOUND_START_FRACTION: f64 = 1e-6;
+
 /// The scalar map `θ ↦ p` of a [`BlockKind::Scalar`].
 #[derive(Debug, Clone, Copy)]
 enum ScalarMap {
@@ -402,12 +408,17 @@ impl ScalarMap {
             ScalarMap::Free => (theta, 1.0),
         }
     }
+    /// `θ` of a value `p` within the bounds; a value at a bound (the open map never reaches
+    /// it) is moved [`BOUND_START_FRACTION`] of the range inside (of the unit range on a
+    /// half-bounded map).
     fn inverse(self, p: f64) -> f64 {
+        let f = BOUND_START_FRACTION;
+        let inside = |y: f64| y.clamp(f, 1.0 - f);
         match self {
-            ScalarMap::LogBounded { l, u } => logit((p.ln() - l) / (u - l)),
-            ScalarMap::Bounded { lo, hi } => logit((p - lo) / (hi - lo)),
-            ScalarMap::Lower { lo } => (p - lo).ln(),
-            ScalarMap::Upper { hi } => (hi - p).ln(),
+            ScalarMap::LogBounded { l, u } => logit(inside((p.ln() - l) / (u - l))),
+            ScalarMap::Bounded { lo, hi } => logit(inside((p - lo) / (hi - lo))),
+            ScalarMap::Lower { lo } => (p - lo).max(f).ln(),
+            ScalarMap::Upper { hi } => (hi - p).max(f).ln(),
             ScalarMap::Free => p,
         }
     }
@@ -561,11 +572,11 @@ impl TunableBlock {
                 }
                 if lower.is_nan()
                     || upper.is_nan()
-                    || !(lower < value && value < upper)
+                    || !(lower < upper && lower <= value && value <= upper)
                     || !value.is_finite()
                 {
                     return bad(format!(
-                        "initial value {value} must lie strictly inside ({lower}, {upper})"
+                        "initial value {value} must lie within [{lower}, {upper}] (lower < upper)"
                     ));
                 }
                 if *reciprocal && *lower < 0.0 {
