@@ -425,6 +425,10 @@ fn run(
     };
     let mut values = first.values;
     let mut steps = 0;
+    // BFGS's inverse-Hessian estimate, kept from one continuation step to the next: a step
+    // changes `α` only a little, and a fresh `H = I` costs the ten iterations of the
+    // stall window to relearn the curvature at every step.
+    let mut hmem: Option<Vec<f64>> = None;
     loop {
         let (f_prev, g_prev) = (f, g);
         let d = descend(
@@ -434,6 +438,7 @@ fn run(
             opts,
             k,
             progress,
+            &mut hmem,
             &mut iterations,
             &mut norms,
         )?;
@@ -562,8 +567,9 @@ const MAX_LOCAL_MODEL_ITERATIONS: usize = 40;
 /// Minimises `φ` of the scalarisation `s` from `theta`: BFGS, then (when BFGS stalls,
 /// typically at a kink between peaks) a few steps of the Apkarian–Noll local model over
 /// several peaks, then BFGS again with its previous `H`, in cycles until a cycle gains
-/// less than the tolerance. Returns the end point and its
-/// values (`None` if no step was taken).
+/// less than the tolerance. `hmem` is BFGS's inverse-Hessian estimate, from the previous
+/// descent of the run and for the next (`None`: start from a scaled identity). Returns the
+/// end point and its values (`None` if no step was taken).
 #[allow(clippy::too_many_arguments)]
 fn descend(
     problem: &TuningProblem,
@@ -572,6 +578,7 @@ fn descend(
     opts: &TuneOptions,
     k: usize,
     progress: Option<ProgressFn<'_>>,
+    hmem: &mut Option<Vec<f64>>,
     iterations: &mut usize,
     norms: &mut usize,
 ) -> Result<(Vec<f64>, Option<RequirementValues>), SynthesisError> {
@@ -590,7 +597,6 @@ fn descend(
         }
     };
     let mut delta: Option<f64> = None;
-    let mut hmem: Option<Vec<f64>> = None;
     for cycle in 0..MAX_CYCLES {
         if cycle > 0 && remaining(opts, *iterations, usize::MAX) == 0 {
             break;
@@ -625,7 +631,7 @@ fn descend(
         )?;
         *norms += local_norms;
         *iterations += out.iterations;
-        hmem = Some(out.h);
+        *hmem = Some(out.h);
         let mut phi = out.best.f;
         let phi_cycle_start = f0;
         x = out.best.x;
