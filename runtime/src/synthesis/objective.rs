@@ -390,13 +390,18 @@ impl TuningProblem {
                     norms: Vec::new(),
                 });
             }
-            let mut norms = Vec::with_capacity(nreq);
-            for r in self.requirements() {
-                norms.push(hinf_norm_with(
-                    &self.requirement_transfer(&cl, &r.inputs, &r.outputs)?,
-                    &opts,
-                )?);
-            }
+            // The requirements' norms are independent: in parallel (a single scenario,
+            // e.g. the first round of a robust tuning, has no other parallelism).
+            let norms = self
+                .requirements()
+                .par_iter()
+                .map(|r| {
+                    Ok(hinf_norm_with(
+                        &self.requirement_transfer(&cl, &r.inputs, &r.outputs)?,
+                        &opts,
+                    )?)
+                })
+                .collect::<Result<Vec<_>, SynthesisError>>()?;
             Ok(ScenarioEvaluation { cl, alpha, norms })
         };
         let per: Vec<ScenarioEvaluation> = if self.plants().len() > 1 {
