@@ -4,15 +4,16 @@
 //! Tune on a finite active set of scenarios (starting with the problem's own scenarios,
 //! normally the nominal plant), ask a worst-case oracle for the scenario that is worst for
 //! the tuned blocks, and stop when that scenario's values are within the tolerance
-//! (default 1 %) of the tuned ones: `max(soft) ≤ (1 + tol) f_tuned` and
-//! `max(hard) ≤ (1 + tol) max(1, g_tuned)`; otherwise add it to the active set and retune,
+//! (default 1 %) of the tuned ones: `max(soft) ≤ (1 + tol) f_tuned`, and `max(hard) ≤ 1`
+//! (or `≤ (1 + tol) g_tuned` when the tuning itself could not meet the hard requirements:
+//! the tolerance never lets a worst case violate a requirement the design meets); otherwise add it to the active set and retune,
 //! warm-started from the current blocks. The oracle is any `FnMut(&TuneResult) ->
 //! Option<StateSpace>` (the CLI wires the robust analysis of `crate::robust` in; tests use a
 //! dense sample); `None` means "no scenario worse than the active set".
 
 use super::SynthesisError;
 use super::problem::{RequirementKind, TuningProblem};
-use super::tune::{ProgressFn, TuneOptions, TuneResult, tune_from};
+use super::tune::{FEASIBILITY_TOL, ProgressFn, TuneOptions, TuneResult, tune_from};
 use crate::StateSpace;
 
 /// Options of [`tune_robust`].
@@ -68,6 +69,23 @@ pub struct RobustTuneResult {
     pub norm_evaluations: usize,
 }
 
+/// Whether the worst case `(fw, gw)` (largest soft and hard value at the oracle's
+/// scenario) ends the loop, for a design tuned to `(f, g)` on the active set: the soft
+/// objective within the relative tolerance of the tuned one, and the hard requirements met
+/// (`≤ 1`, with the tuning's own feasibility tolerance), or, when the tuning itself could
+/// not meet them (`g > 1`), within the tolerance of the tuned violation. A hard requirement
+/// is not relaxed by the tolerance: a worst case at 1.005 for a design tuned to 0.999 is a
+/// violated constraint, so its scenario joins the set.
+fn within_tolerance((f, g): (f64, f64), (fw, gw): (f64, f64), tolerance: f64) -> bool {
+    let tol = 1.0 + tolerance;
+    let hard_bound = if g <= 1.0 + FEASIBILITY_TOL {
+        1.0 + FEASIBILITY_TOL
+    } else {
+        tol * g
+    };
+    fw <= tol * f && gw <= hard_bound
+}
+
 /// Robust tuning by the active-scenario loop (module documentation).
 pub fn tune_robust<O>(
     problem: &TuningProblem,
@@ -115,10 +133,12 @@ where
         }
         round.worst = Some((fw, gw));
         rounds.push(round);
-        let tol = 1.0 + opts.tolerance;
         let within = values.stability < 0.0
-            && fw <= tol * result.objective
-            && gw <= tol * result.constraint.max(1.0);
+            && within_tolerance(
+                (result.objective, result.constraint),
+                (fw, gw),
+                opts.tolerance,
+            );
         if within || rounds.len() >= opts.max_rounds {
             return Ok(RobustTuneResult {
                 result,
@@ -129,5 +149,27 @@ where
             });
         }
         active.push(candidate);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::within_tolerance;
+
+    #[test]
+    fn the_tolerance_relaxes_the_objective_but_not_a_met_constraint() {
+        let tol = 0.01;
+        // Soft: within 1 % of the tuned value.
+        assert!(within_tolerance((2.0, 0.5), (2.019, 0.5), tol));
+        assert!(!within_tolerance((2.0, 0.5), (2.021, 0.5), tol));
+        // Hard, met on the active set: the worst case must meet it too.
+        assert!(within_tolerance((2.0, 0.999), (2.0, 1.0), tol));
+        assert!(!within_tolerance((2.0, 0.999), (2.0, 1.005), tol));
+        assert!(!within_tolerance((2.0, 1.0), (2.0, 1.0001), tol));
+        // Hard, violated on the active set already: within 1 % of that violation.
+        assert!(within_tolerance((2.0, 1.2), (2.0, 1.21), tol));
+        assert!(!within_tolerance((2.0, 1.2), (2.0, 1.22), tol));
+        // No hard requirement (g = 0): only the objective counts.
+        assert!(within_tolerance((2.0, 0.0), (2.01, 0.0), tol));
     }
 }

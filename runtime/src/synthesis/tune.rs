@@ -150,7 +150,7 @@ pub struct TuneResult {
 }
 
 /// Tolerance on `g ≤ 1`.
-const FEASIBILITY_TOL: f64 = 1e-6;
+pub(super) const FEASIBILITY_TOL: f64 = 1e-6;
 
 /// Tunes the problem from the blocks' initial values.
 pub fn tune(
