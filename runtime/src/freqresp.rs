@@ -146,6 +146,38 @@ impl FrequencyEvaluator {
         })
     }
 
+    /// The evaluator of the sub-system from the selected inputs to the selected outputs
+    /// (the same `A`: only `QᵀB`, `CQ` and `D` are cut, no new reduction).
+    pub(crate) fn channels(&self, inputs: &[usize], outputs: &[usize]) -> Result<Self, LtiError> {
+        if inputs.iter().any(|&j| j >= self.m) || outputs.iter().any(|&i| i >= self.p) {
+            return Err(LtiError::InvalidArgument(format!(
+                "channel selection out of range ({} inputs, {} outputs)",
+                self.m, self.p
+            )));
+        }
+        let (n, m, p) = (self.n, inputs.len(), outputs.len());
+        let mut qb = vec![0.0; n * m];
+        for i in 0..n {
+            for (c, &j) in inputs.iter().enumerate() {
+                qb[i * m + c] = self.qb[i * self.m + j];
+            }
+        }
+        let mut cq = vec![0.0; p * n];
+        for (r, &i) in outputs.iter().enumerate() {
+            cq[r * n..(r + 1) * n].copy_from_slice(&self.cq[i * n..(i + 1) * n]);
+        }
+        Ok(Self {
+            n,
+            m,
+            p,
+            h: self.h.clone(),
+            qb,
+            cq,
+            d: Mat::from_fn(p, m, |r, c| self.d[(outputs[r], inputs[c])]),
+            hnorm: self.hnorm,
+        })
+    }
+
     /// Number of states.
     pub fn nstates(&self) -> usize {
         self.n
@@ -487,6 +519,31 @@ mod tests {
             (gp[(i, j)] - gm[(i, j)]) * c64::new(0.5 / h, 0.0)
         });
         assert!((&dg - &fd).norm_l2() <= 1e-6 * dg.norm_l2());
+    }
+
+    #[test]
+    fn channel_cut_matches_the_dense_sub_system() {
+        let sys = test_system(15, 4, 3);
+        let (ins, outs) = ([3, 1], [2, 0]);
+        let sub = StateSpace::new(
+            sys.a().to_owned(),
+            Mat::from_fn(15, 2, |i, j| sys.b()[(i, ins[j])]),
+            Mat::from_fn(2, 15, |i, j| sys.c()[(outs[i], j)]),
+            Mat::from_fn(2, 2, |i, j| sys.d()[(outs[i], ins[j])]),
+        )
+        .unwrap();
+        let ev = FrequencyEvaluator::new(&sys)
+            .unwrap()
+            .channels(&ins, &outs)
+            .unwrap();
+        for w in [0.0, 0.3, 2.0, 40.0] {
+            let (g, r) = (ev.eval(w).unwrap(), sub.eval(c64::new(0.0, w)).unwrap());
+            let diff = (&g - &r).norm_l2();
+            assert!(diff <= 1e-12 * r.norm_l2(), "ω = {w}: {diff}");
+        }
+        assert!(ev.d()[(0, 1)] == sys.d()[(2, 1)]);
+        let bad = FrequencyEvaluator::new(&sys).unwrap().channels(&[4], &[0]);
+        assert!(matches!(bad, Err(LtiError::InvalidArgument(_))));
     }
 
     #[test]

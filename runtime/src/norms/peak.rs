@@ -79,6 +79,16 @@ pub(crate) fn local_max(
     omega0: f64,
     step: f64,
 ) -> Result<LocalPeak, LtiError> {
+    local_max_to(ev, omega0, step, 1e-12)
+}
+
+/// [`local_max`] with the relative bracket width `rel_width` at which the secant stops.
+pub(crate) fn local_max_to(
+    ev: &FrequencyEvaluator,
+    omega0: f64,
+    step: f64,
+    rel_width: f64,
+) -> Result<LocalPeak, LtiError> {
     let mut best = LocalPeak {
         omega: omega0,
         sigma: f64::NEG_INFINITY,
@@ -149,7 +159,7 @@ pub(crate) fn local_max(
     // Illinois (safeguarded regula falsi) on the slope.
     let mut side = 0i8;
     for _ in 0..100 {
-        if (b - a) <= 1e-12 * b.abs() {
+        if (b - a) <= rel_width * b.abs() {
             break;
         }
         let mut w = (a * db - b * da) / (db - da);

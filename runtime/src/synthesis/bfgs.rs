@@ -16,6 +16,16 @@
 //!
 //! Stops on: `f ≤ target`, relative decrease below `tol` over `window` iterations, a line
 //! search without any Armijo point (after one retry with `H = I`), or `max_iter`.
+//!
+//! **Model line search** ([`Objective::model`]). An objective may offer a cheap model `f̃`
+//! of `f` around the line search's base point that never exceeds `f` and equals it at the
+//! base (for a max of H∞ norms: `σ_max` maximised locally around the peak frequencies known
+//! at the base, without the Hamiltonian test that makes a norm global). The bracketing then
+//! runs on `f̃`, and only its end point is evaluated exactly: accepted if `f` itself has
+//! sufficient decrease there; otherwise the objective learns from the exact evaluation
+//! (the new peak) and the bracketing runs again on the richer model, up to
+//! `MAX_MODEL_ROUNDS` times before a bracketing on `f`. A step that `f̃` rejects is rightly
+//! rejected (`f ≥ f̃`), so the model only saves exact evaluations.
 
 use super::SynthesisError;
 
@@ -80,18 +90,68 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Minimises `eval` from the evaluated point `start`. `eval` returns `(f, g, aux)`; a
-/// non-finite `f` means "outside the domain" (its gradient is ignored). `on_iter` is
-/// called after every accepted step with the iteration number and the new point.
+/// The value, gradient and auxiliary data of one evaluation.
+pub(crate) type Evaluation<A> = (f64, Vec<f64>, A);
+
+/// What [`minimise_objective`] minimises.
+pub(crate) trait Objective<A> {
+    /// `(f, g, aux)` at `x`; a non-finite `f` means "outside the domain" (its gradient is
+    /// ignored).
+    fn eval(&mut self, x: &[f64]) -> Result<Evaluation<A>, SynthesisError>;
+
+    /// The cheap model `f̃ ≤ f` around the base point whose data is `base` (module
+    /// documentation), with its gradient; `None` where there is none (then `f` is
+    /// evaluated).
+    fn model(&mut self, _x: &[f64], _base: &A) -> Result<Option<Evaluation<A>>, SynthesisError> {
+        Ok(None)
+    }
+
+    /// Adds to the model data `base` what an exact evaluation (`found`) showed; whether
+    /// anything was added.
+    fn learn(&mut self, _base: &mut A, _found: &A) -> bool {
+        false
+    }
+}
+
+/// An objective without a model: a closure.
+struct Exact<F>(F);
+
+impl<A, F> Objective<A> for Exact<F>
+where
+    F: FnMut(&[f64]) -> Result<Evaluation<A>, SynthesisError>,
+{
+    fn eval(&mut self, x: &[f64]) -> Result<Evaluation<A>, SynthesisError> {
+        (self.0)(x)
+    }
+}
+
+/// Minimises `eval` from the evaluated point `start` (see [`minimise_objective`]).
 pub(crate) fn minimise<A: Clone, F, C>(
     start: Point<A>,
     h_start: Option<Vec<f64>>,
-    mut eval: F,
+    eval: F,
+    opts: &BfgsOptions,
+    on_iter: C,
+) -> Result<BfgsOutcome<A>, SynthesisError>
+where
+    F: FnMut(&[f64]) -> Result<Evaluation<A>, SynthesisError>,
+    C: FnMut(usize, &Point<A>),
+{
+    minimise_objective(start, h_start, &mut Exact(eval), opts, on_iter)
+}
+
+/// Minimises `obj` from the evaluated point `start`, warm-started with the inverse
+/// Hessian `h_start` when it has the right size. `on_iter` is called after every accepted
+/// step with the iteration number and the new point.
+pub(crate) fn minimise_objective<A: Clone, O, C>(
+    start: Point<A>,
+    h_start: Option<Vec<f64>>,
+    obj: &mut O,
     opts: &BfgsOptions,
     mut on_iter: C,
 ) -> Result<BfgsOutcome<A>, SynthesisError>
 where
-    F: FnMut(&[f64]) -> Result<(f64, Vec<f64>, A), SynthesisError>,
+    O: Objective<A>,
     C: FnMut(usize, &Point<A>),
 {
     let n = start.x.len();
@@ -143,7 +203,7 @@ where
             d = cur.g.iter().map(|x| -x * h0).collect();
             gd = dot(&cur.g, &d);
         }
-        let (next, evals) = line_search(&cur, &d, gd, &mut eval, opts)?;
+        let (next, evals) = line_search(&cur, &d, gd, obj, opts)?;
         evaluations += evals;
         let Some(next) = next else {
             if h_is_identity {
@@ -207,40 +267,99 @@ fn bfgs_update(h: &mut [f64], s: &[f64], y: &[f64], sy: f64) {
     }
 }
 
-/// Weak-Wolfe bracketing (module documentation). `None`: no point with sufficient
-/// decrease was found.
-#[allow(clippy::type_complexity)]
-fn line_search<A: Clone, F>(
+/// Model bracketings before a bracketing on `f` itself (module documentation).
+const MAX_MODEL_ROUNDS: usize = 3;
+/// Doublings of the step in a bracketing on `f`.
+const EXACT_EXPAND: usize = 20;
+/// Doublings of the step in a bracketing on the model: the model is local (it knows the
+/// peaks near the base point), and cheap trials must not carry a step `2²⁰` times past
+/// the BFGS step into a region it says nothing of (on the small loop of
+/// `tests/cli_tune.rs` that gave a controller pole at −3·10¹² rad/s).
+const MODEL_EXPAND: usize = 6;
+
+/// The weak-Wolfe line search (module documentation). `None`: no point with sufficient
+/// decrease was found. The count is of exact evaluations.
+fn line_search<A: Clone, O: Objective<A>>(
     cur: &Point<A>,
     d: &[f64],
     gd: f64,
-    eval: &mut F,
+    obj: &mut O,
     opts: &BfgsOptions,
-) -> Result<(Option<Point<A>>, usize), SynthesisError>
+) -> Result<(Option<Point<A>>, usize), SynthesisError> {
+    let mut base = cur.aux.clone();
+    let mut evals = 0;
+    for _ in 0..MAX_MODEL_ROUNDS {
+        let mut exact = 0;
+        let found = bracket(cur, d, gd, opts, MODEL_EXPAND, |x| {
+            match obj.model(x, &base)? {
+                Some(v) => Ok((v, true)),
+                None => {
+                    exact += 1;
+                    Ok((obj.eval(x)?, false))
+                }
+            }
+        })?;
+        let Some((p, t, modelled)) = found else {
+            // No step has sufficient decrease even for `f̃ ≤ f`.
+            return Ok((None, evals + exact));
+        };
+        evals += exact;
+        if !modelled {
+            return Ok((Some(p), evals));
+        }
+        let (f, g, aux) = obj.eval(&p.x)?;
+        evals += 1;
+        if f.is_finite() && f < cur.f + opts.c1 * t * gd {
+            // The new point's model tracks its own peaks and those tracked so far.
+            let mut aux = aux;
+            obj.learn(&mut aux, &base);
+            return Ok((Some(Point { x: p.x, f, g, aux }), evals));
+        }
+        if !obj.learn(&mut base, &aux) {
+            break;
+        }
+    }
+    let found = bracket(cur, d, gd, opts, EXACT_EXPAND, |x| {
+        evals += 1;
+        Ok((obj.eval(x)?, false))
+    })?;
+    Ok((found.map(|(p, _, _)| p), evals))
+}
+
+/// Weak-Wolfe bracketing of `eval` along `d` (module documentation): the accepted point
+/// (or the last point with sufficient decrease), its step `t`, and whether its value came
+/// from the model (`eval` returns that flag with every evaluation).
+#[allow(clippy::type_complexity)]
+fn bracket<A: Clone, F>(
+    cur: &Point<A>,
+    d: &[f64],
+    gd: f64,
+    opts: &BfgsOptions,
+    max_expand: usize,
+    mut eval: F,
+) -> Result<Option<(Point<A>, f64, bool)>, SynthesisError>
 where
-    F: FnMut(&[f64]) -> Result<(f64, Vec<f64>, A), SynthesisError>,
+    F: FnMut(&[f64]) -> Result<(Evaluation<A>, bool), SynthesisError>,
 {
     const MAX_BISECT: usize = 40;
-    const MAX_EXPAND: usize = 20;
     let (mut lo, mut hi) = (0.0_f64, f64::INFINITY);
     let mut t = 1.0;
-    let mut armijo_point: Option<Point<A>> = None;
-    let (mut nb, mut ne, mut evals) = (0, 0, 0);
+    let mut armijo_point: Option<(Point<A>, f64, bool)> = None;
+    let (mut nb, mut ne) = (0, 0);
     loop {
         let x: Vec<f64> = cur.x.iter().zip(d).map(|(a, b)| a + t * b).collect();
-        let (f, g, aux) = eval(&x)?;
-        evals += 1;
+        let ((f, g, aux), modelled) = eval(&x)?;
         let armijo = f.is_finite() && f < cur.f + opts.c1 * t * gd;
         if !armijo {
             hi = t;
         } else {
             let gtd = dot(&g, d);
             let p = Point { x, f, g, aux };
+            armijo_point = Some((p, t, modelled));
             if gtd > opts.c2 * gd {
-                return Ok((Some(p), evals));
+                break;
             }
             lo = t;
-            armijo_point = Some(p);
         }
         if hi.is_finite() {
             nb += 1;
@@ -250,13 +369,13 @@ where
             t = 0.5 * (lo + hi);
         } else {
             ne += 1;
-            if ne > MAX_EXPAND {
+            if ne > max_expand {
                 break;
             }
             t *= 2.0;
         }
     }
-    Ok((armijo_point, evals))
+    Ok(armijo_point)
 }
 
 #[cfg(test)]
@@ -329,5 +448,110 @@ mod tests {
             vec![3.0, -2.0],
         );
         assert!((out.best.f - 3.0).abs() < 1e-6, "f = {}", out.best.f);
+    }
+
+    /// `f(x) = max_k q_k(x)` over three convex quadratics whose maximum has a kink at the
+    /// minimiser; `aux` is the set of branches known (the maximising one for an exact
+    /// evaluation). The model is the max over the known branches only: a lower bound,
+    /// exact at its base.
+    struct Branches {
+        exact: usize,
+        modelled: usize,
+    }
+
+    fn branch(k: usize, x: &[f64]) -> (f64, Vec<f64>) {
+        let c = [(1.0, 0.0), (-1.0, 0.5), (0.0, -1.0)][k];
+        let (dx, dy) = (x[0] - c.0, x[1] - c.1);
+        (dx * dx + 3.0 * dy * dy, vec![2.0 * dx, 6.0 * dy])
+    }
+
+    fn max_over(ks: &[usize], x: &[f64]) -> (f64, Vec<f64>, usize) {
+        let mut best = (f64::NEG_INFINITY, Vec::new(), 0);
+        for &k in ks {
+            let (v, g) = branch(k, x);
+            if v > best.0 {
+                best = (v, g, k);
+            }
+        }
+        best
+    }
+
+    impl Objective<Vec<usize>> for Branches {
+        fn eval(&mut self, x: &[f64]) -> Result<Evaluation<Vec<usize>>, SynthesisError> {
+            self.exact += 1;
+            let (v, g, k) = max_over(&[0, 1, 2], x);
+            Ok((v, g, vec![k]))
+        }
+        fn model(
+            &mut self,
+            x: &[f64],
+            base: &Vec<usize>,
+        ) -> Result<Option<Evaluation<Vec<usize>>>, SynthesisError> {
+            self.modelled += 1;
+            let (v, g, _) = max_over(base, x);
+            Ok(Some((v, g, Vec::new())))
+        }
+        fn learn(&mut self, base: &mut Vec<usize>, found: &Vec<usize>) -> bool {
+            let before = base.len();
+            for k in found {
+                if !base.contains(k) {
+                    base.push(*k);
+                }
+            }
+            base.len() > before
+        }
+    }
+
+    #[test]
+    fn model_line_search_reaches_the_exact_minimum_with_fewer_exact_evaluations() {
+        let x0 = vec![3.0, 2.0];
+        let start = |obj: &mut Branches| {
+            let (f, g, aux) = obj.eval(&x0).expect("exact");
+            Point {
+                x: x0.clone(),
+                f,
+                g,
+                aux,
+            }
+        };
+        let opts = BfgsOptions {
+            max_iter: 200,
+            tol: 1e-12,
+            ..BfgsOptions::default()
+        };
+        let mut with_model = Branches {
+            exact: 0,
+            modelled: 0,
+        };
+        let s = start(&mut with_model);
+        let a = minimise_objective(s, None, &mut with_model, &opts, |_, _| {}).expect("runs");
+        let mut exact = Exact(|x: &[f64]| {
+            let (v, g, k) = max_over(&[0, 1, 2], x);
+            Ok((v, g, vec![k]))
+        });
+        let (f, g, k) = max_over(&[0, 1, 2], &x0);
+        let s = Point {
+            x: x0.clone(),
+            f,
+            g,
+            aux: vec![k],
+        };
+        let b = minimise_objective(s, None, &mut exact, &opts, |_, _| {}).expect("runs");
+        // The minimax of the three quadratics: both runs reach the same value.
+        assert!(
+            (a.best.f - b.best.f).abs() <= 1e-6 * b.best.f,
+            "model {} vs exact {}",
+            a.best.f,
+            b.best.f
+        );
+        // Every exact evaluation of the model run is counted; the model took the rest.
+        assert_eq!(with_model.exact, a.evaluations + 1);
+        assert!(with_model.modelled > 0);
+        assert!(
+            a.evaluations < b.evaluations,
+            "exact evaluations: {} with the model, {} without",
+            a.evaluations,
+            b.evaluations
+        );
     }
 }

@@ -16,6 +16,8 @@
 //! - `objective.rs`: requirement values (H∞ norms over scenarios) and their Clarke
 //!   subgradients from the singular vectors at the peak, the spectral abscissa and its
 //!   eigenvector gradient ([`RequirementValues`]);
+//! - `peak_model.rs`: the cheap lower model of the requirements around known peak
+//!   frequencies that the descent's line search brackets on;
 //! - `bfgs.rs`: nonsmooth BFGS with weak-Wolfe line search (Lewis–Overton, as HIFOO);
 //! - `tune.rs`: stabilisation, descent, hard constraints by systune's continuation
 //!   `min max(α f, g)`, seeded parallel restarts ([`tune`], [`TuneOptions`], [`Progress`]);
@@ -33,6 +35,7 @@ mod closed_loop;
 mod error;
 mod local_model;
 mod objective;
+mod peak_model;
 mod plant_bridge;
 mod problem;
 mod tunable;

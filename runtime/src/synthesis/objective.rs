@@ -54,14 +54,16 @@ pub(crate) struct PointEvaluation {
     pub gradients: Vec<Vec<f64>>,
     /// Number of H∞ norm evaluations done.
     pub norm_evaluations: usize,
+    /// Per scenario, per requirement: the peak frequency of its norm (rad/s, `∞` for the
+    /// peak at infinity; empty for a scenario that was not stable enough to take norms).
+    pub peaks: Vec<Vec<f64>>,
 }
 
-/// The H∞ tolerance of the optimiser's norm evaluations.
+/// The H∞ tolerance of the optimiser's norm evaluations: the default (`1e-10`), that of
+/// `analyze` and `robust`. At `1e-9` the optimiser of S&P Example 2.11 settled where the
+/// level test missed a low-frequency peak `8·10⁻⁶` above the value it returned.
 pub(crate) fn norm_options() -> HinfOptions {
-    HinfOptions {
-        tol: 1e-9,
-        ..HinfOptions::default()
-    }
+    HinfOptions::default()
 }
 
 fn eig_err(e: impl std::fmt::Debug) -> SynthesisError {
@@ -90,7 +92,10 @@ fn abscissa(a: MatRef<'_, f64>) -> Result<f64, SynthesisError> {
     abscissa_skipping(a, false)
 }
 
-fn abscissa_skipping(a: MatRef<'_, f64>, skip_zero: bool) -> Result<f64, SynthesisError> {
+pub(super) fn abscissa_skipping(
+    a: MatRef<'_, f64>,
+    skip_zero: bool,
+) -> Result<f64, SynthesisError> {
     if a.nrows() == 0 {
         return Ok(f64::NEG_INFINITY);
     }
@@ -148,7 +153,7 @@ fn abscissa_with_gradient_skipping(
 
 impl ClosedLoop {
     /// `∂σ/∂M` at the peak `norm` of the channels `inputs → outputs` (module doc).
-    fn hinf_gradient_m(
+    pub(super) fn hinf_gradient_m(
         &self,
         inputs: &[usize],
         outputs: &[usize],
@@ -238,7 +243,7 @@ struct ScenarioEvaluation {
 impl TuningProblem {
     /// The closed-loop transfer of a requirement, cleared of its hidden zero modes when
     /// they are tolerated.
-    fn requirement_transfer(
+    pub(super) fn requirement_transfer(
         &self,
         cl: &ClosedLoop,
         inputs: &[usize],
@@ -253,7 +258,11 @@ impl TuningProblem {
     }
 
     /// The pullback of per-block gradients `∂φ/∂M` to `∂φ/∂θ`.
-    fn pullback_m(&self, theta: &[f64], gm: MatRef<'_, f64>) -> Result<Vec<f64>, SynthesisError> {
+    pub(super) fn pullback_m(
+        &self,
+        theta: &[f64],
+        gm: MatRef<'_, f64>,
+    ) -> Result<Vec<f64>, SynthesisError> {
         let blocks = self.blocks_at(theta)?;
         let per_block = split_gradient(gm, &blocks);
         Ok(self.pullback_blocks(theta, &per_block))
@@ -275,7 +284,7 @@ impl TuningProblem {
 
     /// The stability measure of the blocks alone: `max α(Aᵢ) + margin` over the blocks
     /// that must be stable (`−∞` if none), with its gradient if asked.
-    fn block_stability(
+    pub(super) fn block_stability(
         &self,
         theta: &[f64],
         with_gradient: bool,
@@ -375,6 +384,7 @@ impl TuningProblem {
             },
             gradients: Vec::new(),
             norm_evaluations: count,
+            peaks: Vec::new(),
         };
         if kstab >= 0.0 {
             return Ok(unstable(kstab, 0));
@@ -453,6 +463,10 @@ impl TuningProblem {
             },
             gradients,
             norm_evaluations: count,
+            peaks: per
+                .iter()
+                .map(|s| s.norms.iter().map(|n| n.omega_peak).collect())
+                .collect(),
         })
     }
 }

@@ -249,3 +249,102 @@ fn stability_gradient_matches_central_differences() {
         );
     }
 }
+
+/// The peak model of the line search (`peak_model.rs`) against the exact requirement
+/// values: equal, with the same subgradient, at the point whose peaks it tracks; never
+/// above them around it.
+#[test]
+fn peak_model_is_exact_at_its_base_and_a_lower_bound_around_it() {
+    use super::peak_model::peak_set;
+    let blocks = blocks_for_tests();
+    let requirements = vec![
+        Requirement::soft("all", vec![0, 1], vec![0, 1]),
+        Requirement::hard("z0", vec![1], vec![0]),
+    ];
+    let admissible = |seed: u64| {
+        let p = TuningProblem::new(
+            vec![random_plant(&blocks, seed)],
+            blocks.clone(),
+            requirements.clone(),
+        )
+        .expect("valid problem");
+        let theta = p.initial_parameters().expect("initial value");
+        p.stability_measure(&theta).is_ok_and(|(h, _)| h < 0.0)
+    };
+    let seeds: Vec<u64> = (1..200).filter(|&s| admissible(s)).take(2).collect();
+    assert_eq!(seeds.len(), 2, "two stable random plants among 200");
+    let plants = seeds.iter().map(|&s| random_plant(&blocks, s)).collect();
+    let problem = TuningProblem::new(plants, blocks, requirements).expect("valid problem");
+    let theta = problem.initial_parameters().expect("initial value");
+    let weights = [1.0, 2.0];
+    let phi_of = |values: &[f64]| values[0].max(2.0 * values[1]);
+
+    let base = problem.evaluate_point(&theta, true).expect("evaluates");
+    assert_eq!(base.peaks.len(), 2);
+    let phi = phi_of(&base.values.values);
+    assert!(phi.is_finite());
+    let peaks = peak_set(&base.peaks);
+    let (model, grad) = problem
+        .peak_model(&theta, &weights, &peaks)
+        .expect("no error")
+        .expect("the model applies");
+    assert!(
+        (model - phi).abs() <= 1e-8 * phi,
+        "model {model} vs φ {phi}"
+    );
+    let r = usize::from(2.0 * base.values.values[1] > base.values.values[0]);
+    let exact: Vec<f64> = base.gradients[r].iter().map(|g| weights[r] * g).collect();
+    let gnorm = exact.iter().map(|g| g * g).sum::<f64>().sqrt();
+    let gdiff = grad
+        .iter()
+        .zip(&exact)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(
+        gdiff <= 1e-6 * gnorm,
+        "gradient: ‖Δ‖ = {gdiff:e}, ‖g‖ = {gnorm:e}"
+    );
+
+    let mut below = 0;
+    for k in 0..30 {
+        let xi = pseudo(theta.len(), 1, 100 + k);
+        let trial: Vec<f64> = theta
+            .iter()
+            .enumerate()
+            .map(|(i, t)| t + 0.2 * (1.0 + t.abs()) * xi[(i, 0)])
+            .collect();
+        let exact = problem.evaluate_point(&trial, false).expect("evaluates");
+        let phi_t = phi_of(&exact.values.values);
+        let Some((model_t, _)) = problem
+            .peak_model(&trial, &weights, &peaks)
+            .expect("no error")
+        else {
+            continue;
+        };
+        assert!(
+            model_t <= phi_t * (1.0 + 1e-9),
+            "trial {k}: model {model_t} above φ {phi_t}"
+        );
+        assert_eq!(model_t.is_finite(), phi_t.is_finite(), "trial {k}");
+        if model_t.is_finite() {
+            below += 1;
+        }
+    }
+    assert!(below >= 10, "only {below} admissible trial points");
+}
+
+#[test]
+fn tracked_peaks_merge_without_duplicates() {
+    use super::peak_model::merge;
+    let mut base = vec![vec![vec![1.0], vec![f64::INFINITY]]];
+    let found = vec![vec![vec![1.0 + 1e-9, 2.0], vec![f64::INFINITY, 5.0]]];
+    assert!(merge(&mut base, &found));
+    assert_eq!(base, vec![vec![vec![1.0, 2.0], vec![f64::INFINITY, 5.0]]]);
+    assert!(!merge(&mut base, &found), "nothing new the second time");
+    // Another shape (scenario count) is left alone.
+    assert!(!merge(&mut base, &vec![vec![vec![3.0]]; 2]));
+    let many = vec![vec![(1..20).map(f64::from).collect(), vec![]]];
+    merge(&mut base, &many);
+    assert_eq!(base[0][0].len(), 6, "capped: {:?}", base[0][0]);
+}

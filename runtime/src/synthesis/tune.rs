@@ -16,6 +16,10 @@
 //!    `φ_α = 1` there and the next run can only lower `f` while keeping `g ≤ 1`) and repeat
 //!    until `f` stops decreasing (relative `1e-4`); if not, `α ← α/φ_α` (ask for less).
 //!    With only soft (only hard) requirements, `f` (`g`) is minimised directly.
+//!    BFGS's line search brackets on the peak model of `peak_model.rs` (the requirements'
+//!    `σ_max` maximised around the peaks known so far, without a Hamiltonian test) and
+//!    takes exact norms only at the step it ends on; a rejected step of the local model
+//!    keeps its cutting planes.
 //!
 //! The best run is chosen deterministically: feasible before infeasible, then the
 //! smaller objective (the smaller constraint for infeasible runs), then the smaller `k`.
@@ -25,8 +29,9 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use super::SynthesisError;
-use super::bfgs::{BfgsOptions, Point, minimise};
+use super::bfgs::{BfgsOptions, Evaluation, Objective, Point, minimise, minimise_objective};
 use super::objective::RequirementValues;
+use super::peak_model::{PeakSet, merge, peak_set};
 use super::problem::{RequirementKind, TuningProblem};
 use super::tunable::BlockMatrices;
 
@@ -336,6 +341,53 @@ struct Aux {
     values: Option<RequirementValues>,
     soft: f64,
     hard: f64,
+    /// The peak frequencies the line search's model tracks from this point (`None` for a
+    /// point that is not admissible or was itself modelled).
+    peaks: Option<PeakSet>,
+}
+
+impl Aux {
+    /// A point without exact values: not admissible, or modelled.
+    fn without_values(soft: f64, hard: f64) -> Self {
+        Self {
+            values: None,
+            soft,
+            hard,
+            peaks: None,
+        }
+    }
+}
+
+/// The descent's objective `φ` of a scalarisation, with the peak model of its line search
+/// (`peak_model.rs`).
+struct Descent<'a> {
+    problem: &'a TuningProblem,
+    s: Scalarisation,
+    weights: Vec<f64>,
+    norms: usize,
+}
+
+impl Objective<Aux> for Descent<'_> {
+    fn eval(&mut self, x: &[f64]) -> Result<Evaluation<Aux>, SynthesisError> {
+        phi_at(self.problem, self.s, x, true, &mut self.norms)
+    }
+
+    fn model(&mut self, x: &[f64], base: &Aux) -> Result<Option<Evaluation<Aux>>, SynthesisError> {
+        let Some(peaks) = &base.peaks else {
+            return Ok(None);
+        };
+        Ok(self
+            .problem
+            .peak_model(x, &self.weights, peaks)?
+            .map(|(phi, g)| (phi, g, Aux::without_values(f64::NAN, f64::NAN))))
+    }
+
+    fn learn(&mut self, base: &mut Aux, found: &Aux) -> bool {
+        match (&mut base.peaks, &found.peaks) {
+            (Some(b), Some(f)) => merge(b, f),
+            _ => false,
+        }
+    }
 }
 
 fn run(
@@ -504,15 +556,7 @@ fn phi_at(
             *norms += e.norm_evaluations;
             let (fs, gs) = split_values(problem, &e.values.values);
             if !(fs.is_finite() && gs.is_finite()) || (with_gradient && e.gradients.is_empty()) {
-                return Ok((
-                    f64::INFINITY,
-                    Vec::new(),
-                    Aux {
-                        values: None,
-                        soft: fs,
-                        hard: gs,
-                    },
-                ));
+                return Ok((f64::INFINITY, Vec::new(), Aux::without_values(fs, gs)));
             }
             let (phi, grad) = if with_gradient {
                 scalarise(problem, s, &e.values.values, &e.gradients)
@@ -535,17 +579,14 @@ fn phi_at(
                     values: Some(e.values),
                     soft: fs,
                     hard: gs,
+                    peaks: Some(peak_set(&e.peaks)),
                 },
             ))
         }
         Err(SynthesisError::Lti(_)) => Ok((
             f64::INFINITY,
             Vec::new(),
-            Aux {
-                values: None,
-                soft: f64::INFINITY,
-                hard: f64::INFINITY,
-            },
+            Aux::without_values(f64::INFINITY, f64::INFINITY),
         )),
         Err(e) => Err(e),
     }
@@ -621,15 +662,16 @@ fn descend(
             ..BfgsOptions::default()
         };
         let base = *iterations;
-        let mut local_norms = 0;
-        let out = minimise(
-            start,
-            hmem.take(),
-            |y: &[f64]| phi_at(problem, s, y, true, &mut local_norms),
-            &bopts,
-            |it, p| report(base + it, &p.aux),
-        )?;
-        *norms += local_norms;
+        let mut obj = Descent {
+            problem,
+            s,
+            weights: w.clone(),
+            norms: 0,
+        };
+        let out = minimise_objective(start, hmem.take(), &mut obj, &bopts, |it, p| {
+            report(base + it, &p.aux)
+        })?;
+        *norms += obj.norms;
         *iterations += out.iterations;
         *hmem = Some(out.h);
         let mut phi = out.best.f;
@@ -641,39 +683,69 @@ fn descend(
         // Local model phase.
         let mut rejections = 0;
         let mut accepted = 0;
+        let mut planes: Option<Vec<super::local_model::Plane>> = None;
+        let mut tracked: Option<PeakSet> = out.best.aux.peaks.clone();
         for _ in 0..MAX_LOCAL_MODEL_ITERATIONS {
             if accepted >= LOCAL_MODEL_STEPS_PER_CYCLE
                 || remaining(opts, *iterations, usize::MAX) == 0
             {
                 break;
             }
-            let (planes, c) = match problem.peak_planes(&x, &w) {
-                Ok(p) => p,
-                Err(SynthesisError::Lti(_)) => break,
-                Err(e) => return Err(e),
-            };
-            *norms += c;
+            // The planes change only with `x`: a rejected step keeps them.
+            if planes.is_none() {
+                match problem.peak_planes(&x, &w) {
+                    Ok((p, c)) => {
+                        *norms += c;
+                        planes = Some(p);
+                    }
+                    Err(SynthesisError::Lti(_)) => break,
+                    Err(e) => return Err(e),
+                }
+            }
+            let pl = planes.as_deref().expect("computed above");
             let dl = *delta.get_or_insert_with(|| {
-                let gmax = planes
+                let gmax = pl
                     .iter()
                     .map(|p| p.grad.iter().map(|g| g * g).sum::<f64>().sqrt())
                     .fold(0.0, f64::max);
                 let xnorm = x.iter().map(|v| v.abs()).fold(0.0, f64::max);
                 (gmax / (0.05 * (1.0 + xnorm))).max(1e-12)
             });
-            let (d, model) = super::local_model::tangent_step(&planes, dl);
+            let (d, model) = super::local_model::tangent_step(pl, dl);
             let pred = phi - model;
             if pred.is_nan() || pred <= 1e-9 * phi.abs() {
                 break;
             }
             let trial: Vec<f64> = x.iter().zip(&d).map(|(a, b)| a + b).collect();
-            let (ft, _, auxt) = phi_at(problem, s, &trial, false, norms)?;
+            // The step is taken when `ρ = (φ − φ_trial) / pred ≥ 0.1`; a trial whose peak
+            // model (a lower bound of `φ_trial`) is already above `φ − 0.1 pred` is
+            // rejected without its norms.
+            let screened = match &tracked {
+                Some(pk) => problem
+                    .peak_model(&trial, &w, pk)?
+                    .is_some_and(|(fm, _)| fm > phi - 0.1 * pred),
+                None => false,
+            };
+            let (ft, auxt) = if screened {
+                (f64::INFINITY, None)
+            } else {
+                let (ft, _, a) = phi_at(problem, s, &trial, false, norms)?;
+                (ft, Some(a))
+            };
             let rho = (phi - ft) / pred;
-            if ft.is_finite() && rho >= 0.1 {
+            if let Some(auxt) = auxt.filter(|_| ft.is_finite() && rho >= 0.1) {
                 x = trial;
+                planes = None;
                 phi = ft;
                 *iterations += 1;
                 report(*iterations, &auxt);
+                tracked = match (auxt.peaks, tracked.take()) {
+                    (Some(mut own), Some(old)) => {
+                        merge(&mut own, &old);
+                        Some(own)
+                    }
+                    (own, _) => own,
+                };
                 if let Some(v) = auxt.values {
                     values = Some(v);
                 }
