@@ -119,7 +119,7 @@ fn initial_parameters_reproduce_the_initial_blocks() {
 /// outside the range is still an error.
 #[test]
 fn a_scalar_at_its_bound_starts_just_inside_it() {
-    use super::tunable::BOUND_START_FRACTION as F;
+    use super::tunable::scalar::BOUND_START_FRACTION as F;
     let cases: [(f64, f64, f64, f64); 6] = [
         // (value, lower, upper, value it starts at)
         (1e-3, 1e-3, 1.0, 1e-3 * 1e3_f64.powf(F)),
