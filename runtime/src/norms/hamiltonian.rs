@@ -31,7 +31,10 @@
 //! floor for eigenvalues near the origin. The test is deliberately generous (`τ = 10⁻⁶` by
 //! default): a false positive only costs evaluations of `σ_max` at a few extra
 //! frequencies, which the outer iteration rejects, whereas a false negative would miss a
-//! peak.
+//! peak. Beyond `τ`, up to `10⁻² |λ|`, an eigenvalue without a mirror partner `−λ̄` in the
+//! spectrum is imaginary as well: the spectrum of a Hamiltonian is symmetric about the
+//! axis, so an eigenvalue off it has its mirror, and one on it that rounding moved has none
+//! (the crossings of a very flat peak).
 
 use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -46,6 +49,28 @@ use crate::LtiError;
 /// tuned loop had imaginary eigenvalues computed with real parts of 1e-6, and a peak was
 /// missed).
 const MAX_COND_K: f64 = 1e2;
+
+/// How far off the axis (relative to `|λ|`) a lone eigenvalue, one without a mirror partner
+/// (see [`mirrored`]), is still taken as imaginary. On a very flat peak the crossings are
+/// transversal but so shallow that rounding moves their eigenvalues far more than `τ`: on
+/// the tuned loop of S&P Example 2.11 (σ_max within 10⁻⁵ of its peak over two decades),
+/// the crossings at 0.0107 and 0.0650 rad/s of a level just above a second peak came out
+/// with `|Re λ| / |λ|` of 9·10⁻⁴ and 1.5·10⁻⁴, and the higher peak between them was missed.
+/// A genuine off-axis eigenvalue of a Hamiltonian comes with its mirror `−λ̄`, however close
+/// to the axis (a lightly damped mode gives such a pair); an imaginary one is its own mirror.
+const LONE_TAU: f64 = 1e-2;
+
+/// Whether eigenvalue `i` of a Hamiltonian spectrum (symmetric about the imaginary axis)
+/// has a mirror partner: another eigenvalue nearer to `−λ̄` than half of `|Re λ|` (a
+/// quarter of the distance from `λ` to its mirror). An eigenvalue on the axis that rounding
+/// moved off it has none.
+pub(crate) fn mirrored(eigs: &[c64], i: usize) -> bool {
+    let z = eigs[i];
+    let mirror = -z.conj();
+    eigs.iter()
+        .enumerate()
+        .any(|(j, &u)| j != i && (u - mirror).norm() < 0.5 * z.re.abs())
+}
 
 /// Up to this size nalgebra's Francis QR is faster than faer's (measured 2-3× at 12..64,
 /// even at 128; faer's multishift QR with early deflation wins above).
@@ -127,14 +152,21 @@ impl LevelTest {
         Ok((self.imaginary(&e, s), Formulation::ExtendedPencil))
     }
 
-    /// The frequencies `ω ≥ 0` of the (numerically) imaginary eigenvalues, ascending.
+    /// The frequencies `ω ≥ 0` of the (numerically) imaginary eigenvalues, ascending: those
+    /// within `τ|λ| + 10³ ε scale` of the axis, and those within `LONE_TAU |λ|` of it that
+    /// have no mirror partner ([`mirrored`]).
     fn imaginary(&self, eigs: &[c64], scale: f64) -> Vec<f64> {
         let abs_floor = 1e3 * f64::EPSILON * scale;
-        let mut omegas: Vec<f64> = eigs
-            .iter()
-            .filter(|z| z.re.is_finite() && z.im.is_finite())
-            .filter(|z| z.im >= 0.0 && z.re.abs() <= self.tau * z.norm() + abs_floor)
-            .map(|z| z.im)
+        let mut omegas: Vec<f64> = (0..eigs.len())
+            .filter(|&i| {
+                let z = eigs[i];
+                z.re.is_finite()
+                    && z.im.is_finite()
+                    && z.im >= 0.0
+                    && (z.re.abs() <= self.tau * z.norm() + abs_floor
+                        || (z.re.abs() <= LONE_TAU * z.norm() && !mirrored(eigs, i)))
+            })
+            .map(|i| eigs[i].im)
             .collect();
         omegas.sort_by(f64::total_cmp);
         omegas.dedup();

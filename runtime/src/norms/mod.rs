@@ -11,7 +11,7 @@
 //! derivative and local maximisation).
 
 mod h2;
-mod hamiltonian;
+pub(crate) mod hamiltonian;
 mod hinf;
 pub(crate) mod peak;
 

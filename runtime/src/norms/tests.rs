@@ -248,3 +248,49 @@ fn flat_peak_just_above_the_feedthrough_is_found() {
         );
     }
 }
+
+/// S&P Example 2.11's loop as the optimiser left it at norm tolerance 1e-9 (8 states): a
+/// very flat peak of 1.3660258 at 0.0248 rad/s (σ_max within 10⁻⁵ of it from 0.01 to 0.05
+/// rad/s) and a second one of 1.3660149 at 4.90 rad/s. A level just above the second peak
+/// crosses the flat one at 0.0107 and 0.0650 rad/s, transversally but so shallowly that the
+/// computed eigenvalues sat 9·10⁻⁴ and 1.5·10⁻⁴ (relative) off the axis, beyond the test's
+/// τ = 10⁻⁶: the level test saw no crossing and returned the lower peak. They have no mirror
+/// partner, which marks them as imaginary. Reference: a dense grid of 20 001 frequencies.
+#[test]
+fn shallow_crossings_of_a_very_flat_peak_are_found() {
+    let sys = crate::io::system_from_json(include_str!(
+        "../../tests/data/flat_peak_shallow_crossings.json"
+    ))
+    .expect("test system");
+    let omegas: Vec<f64> = (0..20_001)
+        .map(|i| 10f64.powf(-4.0 + 7.0 * f64::from(i) / 20_000.0))
+        .collect();
+    let grid = crate::freqresp::sigma(&sys, &omegas)
+        .expect("frequency response")
+        .iter()
+        .map(|s| s[0])
+        .fold(0.0, f64::max);
+    assert!(grid > 1.36602576, "the flat peak: {grid}");
+    for tol in [1e-6, 1e-9, 1e-10, 1e-12] {
+        let h = hinf_norm_with(
+            &sys,
+            &HinfOptions {
+                tol,
+                ..HinfOptions::default()
+            },
+        )
+        .expect("norm");
+        assert!(
+            h.value >= grid * (1.0 - 1e-12),
+            "tol {tol}: {} at {} rad/s < grid {grid}",
+            h.value,
+            h.omega_peak
+        );
+        assert!(h.value <= grid * (1.0 + 1e-9), "tol {tol}: {}", h.value);
+        assert!(
+            (0.01..0.05).contains(&h.omega_peak),
+            "tol {tol}: ω = {}",
+            h.omega_peak
+        );
+    }
+}

@@ -26,6 +26,7 @@ use nalgebra::Complex;
 use super::RobustError;
 use super::small::{CMat, eigenvalues, from_real, is_negative_definite, mul};
 use crate::StateSpace;
+use crate::norms::hamiltonian::mirrored;
 
 /// A constant multiplier `Π = [[Q, S], [Sᴴ, R]]` on `(outputs, inputs)` of a system, in
 /// normalised coordinates: the first `q` outputs of the system are premultiplied by `Lᴴ`
@@ -261,12 +262,7 @@ where
             if z.re.abs() <= floor {
                 return true;
             }
-            let mirror = -z.conj();
-            let paired = eigs
-                .iter()
-                .enumerate()
-                .any(|(j, &u)| j != i && (u - mirror).norm() < 0.5 * z.re.abs());
-            !(paired && negative_at(z))
+            !(mirrored(eigs, i) && negative_at(z))
         })
         .collect()
 }

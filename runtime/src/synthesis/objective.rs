@@ -60,8 +60,10 @@ pub(crate) struct PointEvaluation {
 }
 
 /// The H∞ tolerance of the optimiser's norm evaluations: the default (`1e-10`), that of
-/// `analyze` and `robust`. At `1e-9` the optimiser of S&P Example 2.11 settled where the
-/// level test missed a low-frequency peak `8·10⁻⁶` above the value it returned.
+/// `analyze` and `robust`. (At `1e-9` the optimiser of S&P Example 2.11 once settled where
+/// the level test missed a low-frequency peak `8·10⁻⁶` above the value it returned; the
+/// level test's lone-eigenvalue rule, `norms::hamiltonian`, now finds that peak at any
+/// tolerance.)
 pub(crate) fn norm_options() -> HinfOptions {
     HinfOptions::default()
 }
