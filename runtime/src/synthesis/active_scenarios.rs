@@ -6,10 +6,11 @@
 //! the tuned blocks, and stop when that scenario's values are within the tolerance
 //! (default 1 %) of the tuned ones: `max(soft) ≤ (1 + tol) f_tuned`, and `max(hard) ≤ 1`
 //! (or `≤ (1 + tol) g_tuned` when the tuning itself could not meet the hard requirements:
-//! the tolerance never lets a worst case violate a requirement the design meets); otherwise add it to the active set and retune,
-//! warm-started from the current blocks. The oracle is any `FnMut(&TuneResult) ->
-//! Option<StateSpace>` (the CLI wires the robust analysis of `crate::robust` in; tests use a
-//! dense sample); `None` means "no scenario worse than the active set".
+//! the tolerance never lets a worst case violate a requirement the design meets);
+//! otherwise add it to the active set and retune, warm-started from the current blocks.
+//! The oracle is any `FnMut(&TuneResult) -> Option<StateSpace>` (the CLI wires the robust
+//! analysis of `crate::robust` in; tests use a dense sample); `None` means "no scenario
+//! worse than the active set".
 
 use super::SynthesisError;
 use super::problem::{RequirementKind, TuningProblem};
