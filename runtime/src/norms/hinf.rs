@@ -120,25 +120,37 @@ fn infinite(status: NormStatus, omega: f64, m: usize, p: usize) -> HinfNorm {
     }
 }
 
+impl HinfNorm {
+    /// The gain attained at `omega` (rad/s; `∞` for the feedthrough `D`) as a finite
+    /// result: `σ_max(G(jω))` with its singular vectors, `iterations = 0`. A lower bound of
+    /// the norm, exact when `omega` is the peak.
+    pub(crate) fn attained(ev: &FrequencyEvaluator, omega: f64) -> Result<Self, LtiError> {
+        let g = if omega.is_infinite() {
+            let d = ev.d();
+            Mat::<c64>::from_fn(d.nrows(), d.ncols(), |i, j| c64::new(d[(i, j)], 0.0))
+        } else {
+            ev.eval(omega)?
+        };
+        let (value, u, v) = top_triplet(g.as_ref())?;
+        Ok(HinfNorm {
+            value,
+            omega_peak: omega,
+            input_direction: v,
+            output_direction: u,
+            iterations: 0,
+            status: NormStatus::Finite,
+        })
+    }
+}
+
 fn finite(
     ev: &FrequencyEvaluator,
     peak: LocalPeak,
     iterations: usize,
 ) -> Result<HinfNorm, LtiError> {
-    let g = if peak.omega.is_infinite() {
-        let d = ev.d();
-        Mat::<c64>::from_fn(d.nrows(), d.ncols(), |i, j| c64::new(d[(i, j)], 0.0))
-    } else {
-        ev.eval(peak.omega)?
-    };
-    let (value, u, v) = top_triplet(g.as_ref())?;
     Ok(HinfNorm {
-        value,
-        omega_peak: peak.omega,
-        input_direction: v,
-        output_direction: u,
         iterations,
-        status: NormStatus::Finite,
+        ..HinfNorm::attained(ev, peak.omega)?
     })
 }
 

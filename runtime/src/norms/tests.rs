@@ -206,6 +206,31 @@ fn badly_scaled_states_give_the_same_norm() {
     assert!((h0.omega_peak - h1.omega_peak).abs() <= 1e-8 * h0.omega_peak);
 }
 
+/// `max σ_max` over 20 001 log-spaced frequencies from `10^lo` to `10^hi` rad/s: the
+/// dense-grid reference of the flat-peak tests.
+fn grid_max(sys: &StateSpace, lo: f64, hi: f64) -> f64 {
+    let omegas: Vec<f64> = (0..20_001)
+        .map(|i| 10f64.powf(lo + (hi - lo) * f64::from(i) / 20_000.0))
+        .collect();
+    crate::freqresp::sigma(sys, &omegas)
+        .expect("frequency response")
+        .iter()
+        .map(|s| s[0])
+        .fold(0.0, f64::max)
+}
+
+/// The H∞ norm at tolerance `tol` (other options default).
+fn norm_at_tol(sys: &StateSpace, tol: f64) -> HinfNorm {
+    hinf_norm_with(
+        sys,
+        &HinfOptions {
+            tol,
+            ..HinfOptions::default()
+        },
+    )
+    .expect("norm")
+}
+
 /// S&P Example 2.11's tuned mixed-sensitivity loop (8 states): a flat peak of 1.3757094 at
 /// 0.413 rad/s, 3e-4 above σ_max(D) = 1.37526, and a second peak of 1.3756771 at 18.4 rad/s.
 /// At `cond(K(γ)) = 6.5e3` the Hamiltonian's eigenvalues near 0.34 rad/s had real parts of
@@ -214,23 +239,9 @@ fn badly_scaled_states_give_the_same_norm() {
 fn flat_peak_just_above_the_feedthrough_is_found() {
     let sys = crate::io::system_from_json(include_str!("../../tests/data/flat_peak_above_d.json"))
         .expect("test system");
-    let omegas: Vec<f64> = (0..20_001)
-        .map(|i| 10f64.powf(-3.0 + 6.0 * f64::from(i) / 20_000.0))
-        .collect();
-    let grid = crate::freqresp::sigma(&sys, &omegas)
-        .expect("frequency response")
-        .iter()
-        .map(|s| s[0])
-        .fold(0.0, f64::max);
+    let grid = grid_max(&sys, -3.0, 3.0);
     for tol in [1e-6, 1e-9, 1e-12] {
-        let h = hinf_norm_with(
-            &sys,
-            &HinfOptions {
-                tol,
-                ..HinfOptions::default()
-            },
-        )
-        .expect("norm");
+        let h = norm_at_tol(&sys, tol);
         assert!(
             h.value >= grid * (1.0 - 1e-12),
             "tol {tol}: {} < grid {grid}",
@@ -262,24 +273,10 @@ fn shallow_crossings_of_a_very_flat_peak_are_found() {
         "../../tests/data/flat_peak_shallow_crossings.json"
     ))
     .expect("test system");
-    let omegas: Vec<f64> = (0..20_001)
-        .map(|i| 10f64.powf(-4.0 + 7.0 * f64::from(i) / 20_000.0))
-        .collect();
-    let grid = crate::freqresp::sigma(&sys, &omegas)
-        .expect("frequency response")
-        .iter()
-        .map(|s| s[0])
-        .fold(0.0, f64::max);
+    let grid = grid_max(&sys, -4.0, 3.0);
     assert!(grid > 1.36602576, "the flat peak: {grid}");
     for tol in [1e-6, 1e-9, 1e-10, 1e-12] {
-        let h = hinf_norm_with(
-            &sys,
-            &HinfOptions {
-                tol,
-                ..HinfOptions::default()
-            },
-        )
-        .expect("norm");
+        let h = norm_at_tol(&sys, tol);
         assert!(
             h.value >= grid * (1.0 - 1e-12),
             "tol {tol}: {} at {} rad/s < grid {grid}",

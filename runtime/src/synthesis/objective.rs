@@ -603,19 +603,11 @@ impl TuningProblem {
                         let lo = grid[i.saturating_sub(1)];
                         let hi = grid[(i + 1).min(grid.len() - 1)];
                         let om = refine_peak(&ev, lo, hi)?;
-                        let (s, u, v) = top_triplet(&ev.eval(om)?)?;
-                        let at = HinfNorm {
-                            value: s,
-                            omega_peak: om,
-                            input_direction: v,
-                            output_direction: u,
-                            iterations: 0,
-                            status: NormStatus::Finite,
-                        };
+                        let at = HinfNorm::attained(&ev, om)?;
                         let gm = cl.hinf_gradient_m(&req.inputs, &req.outputs, &at)?;
                         let g = self.pullback_m(theta, gm.as_ref())?;
                         planes.push(Plane {
-                            value: w * s,
+                            value: w * at.value,
                             grad: g.iter().map(|x| w * x).collect(),
                         });
                     }

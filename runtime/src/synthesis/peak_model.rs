@@ -15,15 +15,14 @@
 //! end point; when the exact norm finds a peak the model missed, [`merge`] adds its
 //! frequency to the tracked set and the bracketing runs again.
 
-use faer::{Mat, c64};
 use rayon::prelude::*;
 
 use super::SynthesisError;
 use super::objective::abscissa_skipping;
 use super::problem::TuningProblem;
 use crate::freqresp::FrequencyEvaluator;
-use crate::norms::peak::{local_max_to, top_triplet};
-use crate::norms::{HinfNorm, NormStatus};
+use crate::norms::HinfNorm;
+use crate::norms::peak::local_max_to;
 
 /// Per scenario, per requirement: the tracked frequencies (rad/s, `∞` for the peak at
 /// infinity).
@@ -227,27 +226,14 @@ impl TuningProblem {
             }
         }
         let (_, om) = top;
-        let g = if om.is_infinite() {
-            let d = ev.d();
-            Mat::<c64>::from_fn(d.nrows(), d.ncols(), |i, j| c64::new(d[(i, j)], 0.0))
-        } else {
-            ev.eval(om)?
-        };
-        let (s, u, v) = top_triplet(g.as_ref())?;
-        if !s.is_finite() {
+        let norm = HinfNorm::attained(&ev, om)?;
+        if !norm.value.is_finite() {
             return Ok(None);
         }
         Ok(Some(Term {
-            value: w * s,
+            value: w * norm.value,
             requirement: r,
-            norm: HinfNorm {
-                value: s,
-                omega_peak: om,
-                input_direction: v,
-                output_direction: u,
-                iterations: 0,
-                status: NormStatus::Finite,
-            },
+            norm,
         }))
     }
 }
