@@ -43,7 +43,7 @@ use super::destabilise::{Probe, destabilising_point, probe, scaled};
 use super::kyp::Multiplier;
 use super::scalings::{FULL_SCALING_LIMIT, RealBlocks, ScalingPlan, ScalingStructure};
 use super::small::CMat;
-use super::split::{SplitBound, SplitOptions, split_bound};
+use super::split::{Rank, SplitBound, SplitOptions, split_bound};
 use crate::StateSpace;
 use crate::freqresp::FrequencyEvaluator;
 use crate::scaling::equilibrate;
@@ -135,7 +135,7 @@ impl MarginSplit {
     }
 }
 
-struct RsProblem {
+pub(super) struct RsProblem {
     plan: ScalingPlan,
     sys: StateSpace,
     ev: FrequencyEvaluator,
@@ -143,7 +143,10 @@ struct RsProblem {
 
 impl RsProblem {
     /// The μ problem of `M₁₁` (the Δ channels only), equilibrated.
-    fn new(sys: &UncertainSystem, scalings: ScalingStructure) -> Result<Self, RobustError> {
+    pub(super) fn new(
+        sys: &UncertainSystem,
+        scalings: ScalingStructure,
+    ) -> Result<Self, RobustError> {
         let (m, q) = (sys.interconnection(), sys.nchannels());
         let m11 = StateSpace::new(
             m.a().to_owned(),
@@ -160,7 +163,7 @@ impl RsProblem {
     }
 
     /// The optimised per-frequency bound at ω (`+∞` when infinite).
-    fn bound_at(&self, omega: f64) -> Result<f64, RobustError> {
+    pub(super) fn bound_at(&self, omega: f64) -> Result<f64, RobustError> {
         let b = self.bound(&self.response(omega)?, None, 0.0, f64::INFINITY)?;
         Ok(b.map_or(f64::INFINITY, |b| b.value))
     }
@@ -367,7 +370,7 @@ fn split_box(
         &root,
         opts.split.max_boxes,
         certify_over,
-        |s, omega| RsProblem::new(s, ranking)?.bound_at(omega),
+        |s, omega| Ok(Rank::bound(RsProblem::new(s, ranking)?.bound_at(omega)?)),
     )?;
     Ok(Some((root, bound)))
 }

@@ -15,8 +15,9 @@
 //! typical one). Each gap gets its own partition: starting from the whole box, while the
 //! largest sub-box bound over the band exceeds the goal and the box budget allows, the worst
 //! sub-box is split in two halves along the parameter for which the larger of the halves'
-//! per-frequency bounds at its critical frequency is smallest (the widest on ties or when
-//! none is finite; the candidates are all the parameters at the whole box and every few
+//! per-frequency [`Rank`]s at its critical frequency is smallest (finite bounds first; where
+//! none is finite, a fallback bound, for the worst-case gain the μ of the Δ channels alone;
+//! the widest on ties; the candidates are all the parameters at the whole box and every few
 //! levels of splitting, otherwise the few its parent ranked best), and both halves are
 //! certified over the band (a half's sweep stops at the first bound above the goal: that
 //! half is split again whatever its level; the worst box is the one of highest level, then
@@ -113,6 +114,47 @@ impl SplitBound {
     }
 }
 
+/// How a sub-box does at one frequency, to rank the candidate halvings: its per-frequency
+/// bound, and a fallback that still orders the halvings where that bound is infinite.
+///
+/// The worst-case gain's bound is infinite wherever the scalings do not prove the Δ loop
+/// well posed on the sub-box, i.e. wherever the μ bound of the Δ channels alone is not
+/// below 1 (a pendulum mode whose frequency the parameters move). Among such halvings the
+/// one of smallest μ bound is nearest to a finite gain bound; ranked by width alone they
+/// would be split along an arbitrary parameter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Rank {
+    /// The per-frequency bound (`+∞` when infinite).
+    pub bound: f64,
+    /// A secondary bound that orders the halvings whose `bound` is infinite (`+∞`: none).
+    pub fallback: f64,
+}
+
+impl Rank {
+    /// A bound with no fallback.
+    pub(crate) fn bound(bound: f64) -> Self {
+        Self {
+            bound,
+            fallback: f64::INFINITY,
+        }
+    }
+
+    /// The ranking's order: finite bounds by value, then infinite ones by fallback.
+    fn order(&self, other: &Self) -> std::cmp::Ordering {
+        let key = |r: &Self| {
+            if r.bound.is_finite() {
+                (0, r.bound)
+            } else if r.fallback.is_nan() {
+                (1, f64::INFINITY)
+            } else {
+                (1, r.fallback)
+            }
+        };
+        let (a, b) = (key(self), key(other));
+        a.0.cmp(&b.0).then(a.1.total_cmp(&b.1))
+    }
+}
+
 /// Sub-boxes narrower than this (in normalised units) are not split further.
 const MIN_WIDTH: f64 = 1e-3;
 
@@ -138,9 +180,9 @@ struct Node {
 /// box capped at `goal`; a sub-box sweep stops once its level would exceed `give_up`
 /// ([`Sweep::give_up`]: `goal`, such a box being split anyway, or `∞` for a finite level
 /// of every sub-box, at the cost of a full sweep of each); `certify_box` certifies a
-/// restricted system over a sweep (a band, uncapped); `bound_at` is the per-frequency bound
-/// of a restricted system at ω (`+∞` when infinite), used to choose the split parameter (it
-/// only ranks the candidates: cheaper scalings than the certificate's will do).
+/// restricted system over a sweep (a band, uncapped); `bound_at` is the per-frequency
+/// [`Rank`] of a restricted system at ω, used to choose the split parameter (it only ranks
+/// the candidates: cheaper scalings than the certificate's will do).
 pub(crate) fn split_bound<C, B>(
     sys: &UncertainSystem,
     goal: f64,
@@ -152,7 +194,7 @@ pub(crate) fn split_bound<C, B>(
 ) -> Result<SplitBound, RobustError>
 where
     C: Fn(&UncertainSystem, Sweep) -> Result<Certificate, RobustError> + Sync,
-    B: Fn(&UncertainSystem, f64) -> Result<f64, RobustError> + Sync,
+    B: Fn(&UncertainSystem, f64) -> Result<Rank, RobustError> + Sync,
 {
     let mut bands = Vec::with_capacity(root.gaps.len());
     for gap in &root.gaps {
@@ -240,7 +282,7 @@ fn split_band<C, B>(
 ) -> Result<(Band, Option<Vec<f64>>), RobustError>
 where
     C: Fn(&UncertainSystem, Sweep) -> Result<Certificate, RobustError> + Sync,
-    B: Fn(&UncertainSystem, f64) -> Result<f64, RobustError> + Sync,
+    B: Fn(&UncertainSystem, f64) -> Result<Rank, RobustError> + Sync,
 {
     let k = sys.parameters().len();
     let reps = sys.repetitions();
@@ -305,24 +347,24 @@ where
         // The split parameter: the smallest larger-half bound at the parent's critical
         // frequency.
         let omega = parent.certificate.peak_omega;
-        let scores: Vec<f64> = candidates
+        let scores: Vec<Rank> = candidates
             .par_iter()
-            .map(|&i| -> Result<f64, RobustError> {
-                let mut worst_half = 0.0_f64;
+            .map(|&i| -> Result<Rank, RobustError> {
+                let mut worst_half: Option<Rank> = None;
                 for (lo, hi) in halves(i) {
-                    let sub = sys.restricted(&lo, &hi)?;
-                    worst_half = worst_half.max(bound_at(&sub, omega)?);
+                    let r = bound_at(&sys.restricted(&lo, &hi)?, omega)?;
+                    if worst_half.is_none_or(|w| r.order(&w).is_gt()) {
+                        worst_half = Some(r);
+                    }
                 }
-                Ok(worst_half)
+                Ok(worst_half.expect("two halves"))
             })
             .collect::<Result<_, _>>()?;
         let width = |i: usize| parent.hi[i] - parent.lo[i];
         let mut order: Vec<usize> = (0..candidates.len()).collect();
         order.sort_by(|&a, &b| {
-            let (sa, sb) = (scores[a], scores[b]);
-            let key = |s: f64| if s.is_finite() { s } else { f64::MAX };
-            key(sa)
-                .total_cmp(&key(sb))
+            scores[a]
+                .order(&scores[b])
                 .then(width(candidates[b]).total_cmp(&width(candidates[a])))
                 .then(a.cmp(&b))
         });
@@ -438,7 +480,7 @@ mod tests {
             |s, _| Ok(fixed(model_bound(s))),
             |s, _| {
                 calls.fetch_add(1, Ordering::Relaxed);
-                Ok(model_bound(s))
+                Ok(Rank::bound(model_bound(s)))
             },
         )
         .unwrap();
@@ -453,5 +495,75 @@ mod tests {
         // levels 1–3 the 6 of their parent's shortlist, the 16 of level 4 all 10 again
         // (with all ten at every split: 31 × 20 = 620).
         assert_eq!(calls.load(Ordering::Relaxed), 20 + 14 * 12 + 16 * 20);
+    }
+
+    /// Half-width of parameter `i` of a restricted system, in the whole box's units.
+    fn half_width(s: &UncertainSystem, i: usize) -> f64 {
+        let p = &s.parameters()[i];
+        0.5 * (p.upper - p.lower)
+    }
+
+    #[test]
+    fn infinite_bounds_are_ranked_by_their_fallback() {
+        // A gain that is only finite (0.9, under the goal 1) where a μ-like fallback
+        // 0.5 + w₃ (w₃: half-width of p3) is below 1: two halvings of p3.
+        let sys = ten_parameters();
+        let fallback = |s: &UncertainSystem| 0.5 + half_width(s, 3);
+        let gain = |s: &UncertainSystem| {
+            if fallback(s) < 1.0 {
+                0.9
+            } else {
+                f64::INFINITY
+            }
+        };
+        let fixed = |level: f64| Certificate {
+            level,
+            peak_omega: 1.0,
+            peak_value: level,
+            intervals: Vec::new(),
+            gaps: Vec::new(),
+        };
+        let mut root = fixed(0.5);
+        root.gaps.push(Gap {
+            lo: 0.5,
+            hi: 2.0,
+            omega: 1.0,
+            value: f64::INFINITY,
+        });
+        let run = |with_fallback: bool| {
+            split_bound(
+                &sys,
+                1.0,
+                1.0,
+                &root,
+                8,
+                |s, _| Ok(fixed(gain(s))),
+                |s, _| {
+                    Ok(Rank {
+                        bound: gain(s),
+                        fallback: if with_fallback {
+                            fallback(s)
+                        } else {
+                            f64::INFINITY
+                        },
+                    })
+                },
+            )
+            .unwrap()
+        };
+        let out = run(true);
+        assert_eq!(out.level, 0.9);
+        let boxes = &out.bands[0].boxes;
+        assert_eq!(boxes.len(), 4);
+        for b in boxes {
+            assert!((b.hi[3] - b.lo[3] - 0.5).abs() < 1e-12, "{b:?}");
+            assert!(
+                (0..10)
+                    .filter(|&i| i != 3)
+                    .all(|i| b.lo[i] == -1.0 && b.hi[i] == 1.0)
+            );
+        }
+        // Ranked by width alone, the halvings go along p0, p1, … and 8 boxes prove nothing.
+        assert!(run(false).level.is_infinite());
     }
 }

@@ -19,9 +19,10 @@ use super::certificate::{BoundProblem, Certificate, Sweep, certify};
 use super::gradient::DeltaGain;
 use super::kyp::Multiplier;
 use super::montecarlo::{box_vertices, sample_delta};
+use super::robstab::RsProblem;
 use super::scalings::{RealBlocks, ScalingPlan, ScalingStructure};
 use super::small::CMat;
-use super::split::{SplitBound, SplitOptions, certify_given_up, split_bound};
+use super::split::{Rank, SplitBound, SplitOptions, certify_given_up, split_bound};
 use crate::StateSpace;
 use crate::freqresp::FrequencyEvaluator;
 use crate::scaling::equilibrate;
@@ -335,7 +336,15 @@ pub fn worst_case_gain(
             |sub, omega| {
                 let problem = WcProblem::new(sub, ranking)?;
                 let b = problem.bound(&problem.response(omega)?, None, 0.0, f64::INFINITY)?;
-                Ok(b.map_or(f64::INFINITY, |b| b.value))
+                Ok(match b {
+                    Some(b) => Rank::bound(b.value),
+                    // Not proved well posed here: rank by the Δ channels' μ bound, which
+                    // must fall below 1 before any gain bound is finite.
+                    None => Rank {
+                        bound: f64::INFINITY,
+                        fallback: RsProblem::new(sub, ranking)?.bound_at(omega)?,
+                    },
+                })
             },
         )?;
         certify_given_up(sys, &mut split, cert.level, certify_box)?;
