@@ -3,8 +3,9 @@
 //! and RPE per line-of-sight axis, in arcsec) beside its frequency-domain prediction, a
 //! streamed CSV of the run and time plots of the LOS errors and gondola angles.
 //!
-//! This module owns the command: the choice of the noise inputs and of their rates, the
-//! simulated subsystem, the streaming sink (metrics, CSV, plot samples) and the report.
+//! This module owns the command: the simulated subsystem, the streaming sink (metrics,
+//! CSV, plot samples) and the report; [`inputs`] parses the noise inputs and their rates,
+//! the steps and the recorded inputs.
 //!
 //! **Model.** The closed loop at the nominal point (δ = 0), restricted to the noise
 //! inputs and to the LOS-error and gondola-angle outputs, cleared of its exact s = 0 poles
@@ -76,7 +77,7 @@
 //! `seconds` (wall time), `simulation_seconds` (the time loop alone), `plots` (files).
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -84,7 +85,6 @@ use clap::{Args, ValueEnum};
 use serde::Serialize;
 use skychain_runtime::analysis::remove_hidden_zero_modes;
 use skychain_runtime::freqresp::FrequencyEvaluator;
-use skychain_runtime::plant::GeneralizedPlant;
 use skychain_runtime::pointing::{PointingMetrics, ape_weight, rpe_weight, variance_from_system};
 use skychain_runtime::psd::{Welch, WelchOptions};
 use skychain_runtime::sim::{
@@ -94,6 +94,10 @@ use skychain_runtime::sim::{
 use crate::analyze::load_plant;
 use crate::numfmt::sig;
 use crate::plot;
+
+mod inputs;
+
+use inputs::{input_spec, noise_spec, step_spec};
 
 #[derive(Args)]
 pub struct SimulateArgs {
@@ -246,245 +250,6 @@ fn psd_segment(steps: u64) -> usize {
     let quarter = (steps / 4).max(256);
     let pow = 63 - quarter.leading_zeros();
     1usize << pow.clamp(8, 16)
-}
-
-/// A parsed `--step GROUP=A[,…][@T]`.
-struct StepInput {
-    group: String,
-    start: usize,
-    amplitude: Vec<f64>,
-    t0: f64,
-}
-
-fn step_spec(plant: &GeneralizedPlant, spec: &str) -> Result<StepInput, String> {
-    let (name, rest) = spec
-        .split_once('=')
-        .ok_or_else(|| format!("--step {spec}: expected GROUP=A[,A2,…][@T]"))?;
-    let name = name.trim();
-    let g = plant.exogenous_group(name).ok_or_else(|| {
-        let names: Vec<&str> = plant.exogenous.iter().map(|g| g.name.as_str()).collect();
-        format!(
-            "--step {spec}: no exogenous group `{name}` (the model has: {})",
-            names.join(", ")
-        )
-    })?;
-    let (amps, t0) = match rest.split_once('@') {
-        Some((a, t)) => (a, t.trim()),
-        None => (rest, "0"),
-    };
-    let number = |x: &str| {
-        x.trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite())
-            .ok_or_else(|| format!("--step {spec}: `{}` is not a finite number", x.trim()))
-    };
-    let t0 = number(t0)?;
-    let v: Vec<f64> = amps.split(',').map(number).collect::<Result<_, _>>()?;
-    let amplitude = match v.len() {
-        1 => vec![v[0]; g.len],
-        n if n == g.len => v,
-        n => {
-            return Err(format!(
-                "--step {spec}: {n} amplitudes for the {} channels of `{name}`",
-                g.len
-            ));
-        }
-    };
-    Ok(StepInput {
-        group: name.to_string(),
-        start: g.start,
-        amplitude,
-        t0,
-    })
-}
-
-/// A parsed `--input GROUP=PATH.csv`.
-struct RecordedInput {
-    group: String,
-    path: PathBuf,
-    start: usize,
-    channels: usize,
-    times: Vec<f64>,
-    values: Vec<Vec<f64>>,
-}
-
-fn input_spec(plant: &GeneralizedPlant, spec: &str) -> Result<RecordedInput, String> {
-    let (name, path) = spec
-        .split_once('=')
-        .ok_or_else(|| format!("--input {spec}: expected GROUP=PATH.csv"))?;
-    let (name, path) = (name.trim(), path.trim());
-    let g = plant.exogenous_group(name).ok_or_else(|| {
-        let names: Vec<&str> = plant.exogenous.iter().map(|g| g.name.as_str()).collect();
-        format!(
-            "--input {spec}: no exogenous group `{name}` (the model has: {})",
-            names.join(", ")
-        )
-    })?;
-    if path.is_empty() {
-        return Err(format!("--input {spec}: expected GROUP=PATH.csv (no path)"));
-    }
-    let path = PathBuf::from(path);
-    let (times, values) = read_record(&path, name, g.len)?;
-    Ok(RecordedInput {
-        group: name.to_string(),
-        path,
-        start: g.start,
-        channels: g.len,
-        times,
-        values,
-    })
-}
-
-/// Reads a recorded input for the `channels` channels of the group `group`: a header row,
-/// then rows `t,v1,…,v_channels` (see the module documentation). Every error names the
-/// file, and the line and column (1-based) when it is about one cell.
-fn read_record(
-    path: &Path,
-    group: &str,
-    channels: usize,
-) -> Result<(Vec<f64>, Vec<Vec<f64>>), String> {
-    let file = path.display();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("--input {group}={file}: cannot read the file: {e}"))?;
-    let want = 1 + channels;
-    let mut header: Option<Vec<String>> = None;
-    let mut times: Vec<f64> = Vec::new();
-    let mut values: Vec<Vec<f64>> = Vec::new();
-    for (i, raw) in text.lines().enumerate() {
-        let line = raw.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let at = format!("{file}:{}", i + 1);
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        let Some(head) = &header else {
-            if fields.iter().all(|f| f.parse::<f64>().is_ok()) {
-                return Err(format!(
-                    "{at}: expected a header row (`t_s` then one name per channel of `{group}`), found numbers only: `{line}`"
-                ));
-            }
-            if fields.len() != want {
-                return Err(format!(
-                    "{at}: the header has {} columns, expected {want} (time, then the {channels} channels of `{group}`)",
-                    fields.len()
-                ));
-            }
-            header = Some(fields.iter().map(|f| f.to_string()).collect());
-            continue;
-        };
-        if fields.len() != want {
-            return Err(format!(
-                "{at}: {} columns, expected {want} (time, then the {channels} channels of `{group}`)",
-                fields.len()
-            ));
-        }
-        let mut row = Vec::with_capacity(channels);
-        for (c, f) in fields.iter().enumerate() {
-            let v = f.parse::<f64>().map_err(|_| {
-                format!(
-                    "{at}: column {} (`{}`): `{f}` is not a number",
-                    c + 1,
-                    head[c]
-                )
-            })?;
-            if !v.is_finite() {
-                return Err(format!(
-                    "{at}: column {} (`{}`): `{f}` is not finite",
-                    c + 1,
-                    head[c]
-                ));
-            }
-            if c == 0 {
-                if let Some(&prev) = times.last()
-                    && v <= prev
-                {
-                    return Err(format!(
-                        "{at}: column 1 (`{}`): times must increase strictly ({v} s after {prev} s)",
-                        head[0]
-                    ));
-                }
-                times.push(v);
-            } else {
-                row.push(v);
-            }
-        }
-        values.push(row);
-    }
-    if header.is_none() {
-        return Err(format!(
-            "--input {group}={file}: the file is empty (expected a header row, then rows `t_s,v1,…`)"
-        ));
-    }
-    if times.is_empty() {
-        return Err(format!(
-            "--input {group}={file}: no sample after the header (expected rows `t_s,v1,…`)"
-        ));
-    }
-    Ok((times, values))
-}
-
-/// The noise groups and per-channel rates (Hz), from `--noise` or the default.
-fn noise_spec(
-    plant: &GeneralizedPlant,
-    specs: &[String],
-    rate: f64,
-) -> Result<Vec<(String, Vec<f64>)>, String> {
-    let mut out = Vec::new();
-    if specs.is_empty() {
-        for g in &plant.exogenous {
-            match g.name.as_str() {
-                "d" => out.push((g.name.clone(), vec![rate; g.len])),
-                "n" if g.len == 6 => {
-                    out.push((g.name.clone(), vec![200.0, 200.0, 200.0, 30.0, 30.0, 30.0]))
-                }
-                "n" => out.push((g.name.clone(), vec![rate; g.len])),
-                _ => {}
-            }
-        }
-        if out.is_empty() {
-            return Err("the model has no exogenous group `d` or `n`: name the noise inputs with --noise GROUP[=RATES]".into());
-        }
-        return Ok(out);
-    }
-    for s in specs {
-        let (name, rates) = match s.split_once('=') {
-            Some((n, r)) => (n.trim(), Some(r)),
-            None => (s.trim(), None),
-        };
-        let g = plant.exogenous_group(name).ok_or_else(|| {
-            let names: Vec<&str> = plant.exogenous.iter().map(|g| g.name.as_str()).collect();
-            format!(
-                "--noise {s}: no exogenous group `{name}` (the model has: {})",
-                names.join(", ")
-            )
-        })?;
-        let rates: Vec<f64> = match rates {
-            None => vec![rate; g.len],
-            Some(r) => {
-                let v: Vec<f64> = r
-                    .split(',')
-                    .map(|x| x.trim().parse::<f64>())
-                    .collect::<Result<_, _>>()
-                    .map_err(|e| format!("--noise {s}: {e}"))?;
-                match v.len() {
-                    1 => vec![v[0]; g.len],
-                    n if n == g.len => v,
-                    n => {
-                        return Err(format!(
-                            "--noise {s}: {n} rates for the {} channels of `{name}`",
-                            g.len
-                        ));
-                    }
-                }
-            }
-        };
-        if let Some(r) = rates.iter().find(|r| !(r.is_finite() && **r > 0.0)) {
-            return Err(format!("--noise {s}: rate {r} is not positive"));
-        }
-        out.push((name.to_string(), rates));
-    }
-    Ok(out)
 }
 
 pub fn run(args: &SimulateArgs) -> Result<ExitCode, String> {
