@@ -453,23 +453,33 @@ mod tests {
         0.1 + 1.8 * w[0].powf(0.25) + 0.01 * w[1..].iter().sum::<f64>()
     }
 
-    #[test]
-    fn sub_boxes_rank_their_parents_shortlist_and_all_parameters_every_few_levels() {
-        let sys = ten_parameters();
-        let fixed = |level: f64| Certificate {
+    /// A certificate of level `level` at 1 rad/s, without gaps.
+    fn fixed(level: f64) -> Certificate {
+        Certificate {
             level,
             peak_omega: 1.0,
             peak_value: level,
             intervals: Vec::new(),
             gaps: Vec::new(),
-        };
+        }
+    }
+
+    /// The whole box's certificate: level 0.5, with the band 0.5–2 rad/s left open at `value`.
+    fn root_with_band(value: f64) -> Certificate {
         let mut root = fixed(0.5);
         root.gaps.push(Gap {
             lo: 0.5,
             hi: 2.0,
             omega: 1.0,
-            value: model_bound(&sys),
+            value,
         });
+        root
+    }
+
+    #[test]
+    fn sub_boxes_rank_their_parents_shortlist_and_all_parameters_every_few_levels() {
+        let sys = ten_parameters();
+        let root = root_with_band(model_bound(&sys));
         let calls = AtomicUsize::new(0);
         let out = split_bound(
             &sys,
@@ -516,20 +526,7 @@ mod tests {
                 f64::INFINITY
             }
         };
-        let fixed = |level: f64| Certificate {
-            level,
-            peak_omega: 1.0,
-            peak_value: level,
-            intervals: Vec::new(),
-            gaps: Vec::new(),
-        };
-        let mut root = fixed(0.5);
-        root.gaps.push(Gap {
-            lo: 0.5,
-            hi: 2.0,
-            omega: 1.0,
-            value: f64::INFINITY,
-        });
+        let root = root_with_band(f64::INFINITY);
         let run = |with_fallback: bool| {
             split_bound(
                 &sys,
