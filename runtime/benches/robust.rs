@@ -18,7 +18,7 @@ fn mat(rows: &[&[f64]]) -> Mat<f64> {
     Mat::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
 }
 
-/// The closed loop, inputs (w1, w2, wk, r), outputs (z1, z2, zk, y) (see tests/robust.rs
+/// The closed loop, inputs (w1, w2, wk, r), outputs (z1, z2, zk, y) (see tests/robust/main.rs
 /// for the derivation of the LFT).
 fn two_mass() -> UncertainSystem {
     let a = mat(&[
