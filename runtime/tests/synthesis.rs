@@ -333,10 +333,15 @@ fn subgradients_match_central_differences_for_every_block_kind() {
 #[test]
 fn same_seed_same_result_on_one_and_two_threads() {
     let problem = chain_problem();
+    // Three restarts in parallel, each cut at 900 iterations: restart 0 converges (838
+    // iterations); restarts 1 and 2 stop at the budget, in the continuation on the hard
+    // requirement (uncut, restart 2 takes 9906 iterations and most of a minute). What is
+    // compared is the same work on one and on two threads.
     let opts = TuneOptions {
         seed: 42,
         restarts: 3,
         max_iterations: 60,
+        iteration_budget: Some(900),
         ..TuneOptions::default()
     };
     let run = |threads: usize| {
