@@ -13,10 +13,13 @@
 //! analyze` does (hidden poles at s = 0 removed per requirement). A point where the closed
 //! loop cannot be formed or analysed is no scenario to tune on (the search passes over it)
 //! and the design is not shown to work there (the check counts it as unstable); both are
-//! counted in the report. The result is checked on a fresh sample, printed, and optionally
-//! written back as a `.chain` file (`--out`): the source text with the initial values of
-//! the `tunable` statements replaced (spans of the parsed file), so that `analyze` on it
-//! gives the tuned γ.
+//! counted in the report. Before the loop may stop, the oracle also searches the random
+//! points of the final check, so the check (those points, the active set and the last
+//! worst case) confirms the design the loop stopped on rather than sampling afresh; a
+//! point that both searches miss is for `skychain robust` to find. The result is printed
+//! and optionally written back as a `.chain` file (`--out`): the source text with the
+//! initial values of the `tunable` statements replaced (spans of the parsed file), so that
+//! `analyze` on it gives the tuned γ.
 //!
 //! The model's `stage` statements make a tuning procedure (the paper's K1 from a 2nd-order
 //! K0 with τ held, then K2 with everything free): each stage sets the tunables it names
@@ -54,7 +57,7 @@ use crate::numfmt::sig;
 mod rewrite;
 mod search;
 use rewrite::{ImportBase, rewrite_source, tf_text};
-use search::{gammas_at, search_points, unstable_point, worst_point};
+use search::{gammas_at, search_points, settle_on_check, unstable_point, worst_point};
 
 #[derive(Args)]
 pub struct TuneArgs {
@@ -449,6 +452,9 @@ fn tune_stage(
         max_rounds: args.max_rounds.max(1),
         ..RobustTuneOptions::default()
     };
+    // The random points of the final check, which the oracle searches too before the loop
+    // may stop (`settle_on_check`).
+    let check_points = search_points(k, args.check_samples, args.seed ^ 0xc4ec_0000);
     let mut deltas: Vec<Vec<f64>> = vec![nominal.clone()];
     let mut candidate: Option<Vec<f64>> = None;
     let mut oracle_error: Option<String> = None;
@@ -481,7 +487,13 @@ fn tune_stage(
             }
         };
         let points = search_points(k, args.samples, args.seed.wrapping_add(calls));
-        let w = match worst_point(&bridge, &tuned, &points, res.objective, res.constraint) {
+        let w = worst_point(&bridge, &tuned, &points, res.objective, res.constraint).and_then(
+            |w| {
+                let settle = (res.objective, res.constraint, opts.tolerance);
+                settle_on_check(&bridge, &tuned, &check_points, w, settle)
+            },
+        );
+        let w = match w {
             Ok(w) => w,
             Err(e) => {
                 oracle_error = Some(format!("round {r}: {e}"));
@@ -517,7 +529,7 @@ fn tune_stage(
     let tuned = bridge
         .plant_at(plant, &problem, &result.result.parameters)
         .map_err(|e| e.to_string())?;
-    let mut check = search_points(k, args.check_samples, args.seed ^ 0xc4ec_0000);
+    let mut check = check_points;
     check.extend(deltas.iter().cloned());
     check.extend(last_candidate);
     let nreq = plant.requirements.len();

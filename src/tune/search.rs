@@ -2,9 +2,12 @@
 //! point of the box where the tuned design is worst (the nominal, the vertices or a seeded
 //! subset of them, seeded random points, greedy coordinate moves from the worst, and the
 //! spectral-abscissa ascent of `skychain robust` for unstable points the samples missed),
-//! every point evaluated exactly as `skychain analyze` does. A point where the closed loop
-//! cannot be formed or analysed is no scenario to tune on (the search passes over it) and
-//! the design is not shown to work there (the check counts it as unstable).
+//! every point evaluated exactly as `skychain analyze` does; when that finds nothing worse
+//! than the loop's tolerance, the final check's random points as well
+//! ([`settle_on_check`]), so the loop does not stop on a design its check rejects. A
+//! point where the closed loop cannot be formed or analysed is no scenario to tune on (the
+//! search passes over it) and the design is not shown to work there (the check counts it
+//! as unstable).
 
 use rayon::prelude::*;
 use skychain_runtime::plant::GeneralizedPlant;
@@ -16,6 +19,9 @@ use crate::sampling::sample_deltas;
 
 /// Relative accuracy of the γ of the worst-case search and of the check.
 pub(super) const SEARCH_TOL: f64 = 1e-6;
+/// A hard requirement above its bound by more than this (relative) is violated (the
+/// tuning's own feasibility tolerance).
+const HARD_TOL: f64 = 1e-6;
 /// At most this many vertices of the box are tried (all of them when `2^k` is at most this).
 const MAX_VERTICES: usize = 64;
 
@@ -91,6 +97,31 @@ pub(super) struct Worst {
     pub(super) evals: usize,
     /// Points that could not be evaluated ([`gammas_at`]).
     pub(super) failed: usize,
+    /// Its [`score`] (`+∞` for an unstable point).
+    pub(super) score: f64,
+}
+
+/// The point of `points` that scores worst ([`score`]; the first point if none can be
+/// evaluated), its score, and the number of points that could not be evaluated.
+fn best_of(
+    bridge: &PlantBridge,
+    plant: &GeneralizedPlant,
+    points: &[Vec<f64>],
+    f0: f64,
+    g0: f64,
+) -> Result<(Vec<f64>, f64, usize), String> {
+    let gs = gammas_at(plant, points)?;
+    let failed = gs.iter().filter(|g| g.is_none()).count();
+    let (mut best, mut best_score) = (points[0].clone(), f64::NEG_INFINITY);
+    for (p, g) in points.iter().zip(&gs) {
+        let Some(g) = g else { continue };
+        let s = score(bridge, plant, g, f0, g0);
+        if s > best_score {
+            best = p.clone();
+            best_score = s;
+        }
+    }
+    Ok((best, best_score, failed))
 }
 
 /// The worst point for the plant's current tunables: the best of the search points,
@@ -105,18 +136,8 @@ pub(super) fn worst_point(
     f0: f64,
     g0: f64,
 ) -> Result<Worst, String> {
-    let gs = gammas_at(plant, points)?;
+    let (mut best, mut best_score, mut failed) = best_of(bridge, plant, points, f0, g0)?;
     let mut evals = points.len();
-    let mut failed = gs.iter().filter(|g| g.is_none()).count();
-    let (mut best, mut best_score) = (points[0].clone(), f64::NEG_INFINITY);
-    for (p, g) in points.iter().zip(&gs) {
-        let Some(g) = g else { continue };
-        let s = score(bridge, plant, g, f0, g0);
-        if s > best_score {
-            best = p.clone();
-            best_score = s;
-        }
-    }
     if failed == points.len() {
         return Err(format!(
             "the closed loop could not be evaluated at any of the {failed} search points"
@@ -127,6 +148,7 @@ pub(super) fn worst_point(
             delta: best,
             evals,
             failed,
+            score: best_score,
         });
     }
     let k = best.len();
@@ -170,6 +192,7 @@ pub(super) fn worst_point(
                 delta: d,
                 evals: evals + 1,
                 failed,
+                score: f64::INFINITY,
             });
         }
     }
@@ -177,6 +200,52 @@ pub(super) fn worst_point(
         delta: best,
         evals,
         failed,
+        score: best_score,
+    })
+}
+
+/// The oracle's answer when its search finds nothing worse than the tolerance allows
+/// (`w.score ≤ 1 + tolerance`, so that the loop may stop on it): the final check's points
+/// (`check`) are searched too, so that the loop does not stop on a design its own check
+/// rejects. A check point that violates a hard requirement (the largest violation) is the
+/// answer, else the worse of `w` and the check's worst point.
+pub(super) fn settle_on_check(
+    bridge: &PlantBridge,
+    plant: &GeneralizedPlant,
+    check: &[Vec<f64>],
+    w: Worst,
+    (f0, g0, tolerance): (f64, f64, f64),
+) -> Result<Worst, String> {
+    if w.score > 1.0 + tolerance || check.is_empty() {
+        return Ok(w);
+    }
+    let gs = gammas_at(plant, check)?;
+    let evals = w.evals + check.len();
+    let failed = w.failed + gs.iter().filter(|g| g.is_none()).count();
+    // The largest violation of a hard bound, and the worst score.
+    let mut violation = (1.0 + HARD_TOL, None);
+    let mut worst = (w.score, None);
+    for (i, g) in gs.iter().enumerate() {
+        let Some(g) = g else { continue };
+        for ((r, v), b) in plant.requirements.iter().zip(g).zip(&bridge.bounds) {
+            if !r.objective && (v / b > violation.0 || v.is_nan()) {
+                violation = (if v.is_nan() { f64::INFINITY } else { v / b }, Some(i));
+            }
+        }
+        let s = score(bridge, plant, g, f0, g0);
+        if s > worst.0 {
+            worst = (s, Some(i));
+        }
+    }
+    let pick = violation.1.or(worst.1);
+    Ok(match pick {
+        Some(i) => Worst {
+            delta: check[i].clone(),
+            evals,
+            failed,
+            score: score(bridge, plant, gs[i].as_deref().unwrap_or_default(), f0, g0),
+        },
+        None => Worst { evals, failed, ..w },
     })
 }
 

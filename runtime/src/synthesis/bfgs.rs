@@ -5,14 +5,25 @@
 //! value `+∞` (an unstable point): the line search simply treats such a trial step as a
 //! failure of the sufficient-decrease condition. Iteration `k`:
 //! 1. `d = −H g` (`H` the inverse-Hessian approximation; reset to `I` if `d` is not a
-//!    descent direction);
+//!    descent direction). When the objective names the smooth pieces of a max-type `f`
+//!    (`f = max_k v_k`, [`Objective::pieces`]: for the tuning, each weighted requirement
+//!    at its worst scenario and at the scenarios near it), `d` is instead the SQP step of
+//!    the pieces in the metric of `H`, `min_d max_k (v_k + ∇v_kᵀ d) + ½ dᵀ H⁻¹ d`
+//!    (`local_model::metric_step`, as MATLAB's `fminimax` steps), and the model's
+//!    predicted decrease `max_k (v_k + ∇v_kᵀ d) − f` replaces `gᵀd` in the line search.
+//!    At a kink between pieces (the objective against a hard constraint, two scenarios)
+//!    this step decreases all of them where `−H g` lowers one and raises another, which
+//!    is where plain BFGS zig-zags; with one piece it is `−H g`;
 //! 2. weak-Wolfe bracketing on `t ≥ 0`: accept `t` when
 //!    `f(x + t d) < f(x) + c₁ t gᵀd` (Armijo) and `g(x + t d)ᵀ d > c₂ gᵀd` (weak Wolfe);
 //!    an Armijo failure halves the bracket from above, a Wolfe failure raises the lower
 //!    end (doubling `t` while the bracket is open). At a kink the curvature condition may
 //!    never hold: the last Armijo point is taken (as HANSO does);
 //! 3. BFGS update of `H` with `s = Δx`, `y = Δg` when `sᵀy > 0` (the first update scales
-//!    `H = (sᵀy / yᵀy) I` first).
+//!    `H = (sᵀy / yᵀy) I` first). After an SQP step, `y` is the change of the gradient of
+//!    the Lagrangian `Σ λ_k v_k` (the step's multipliers, each piece's gradient at both
+//!    ends), so that `H` learns the pieces' curvature rather than the jump between them;
+//!    when a piece with `λ_k > 0` is missing at the new point, `y = Δg`.
 //!
 //! Stops on: `f ≤ target`, relative decrease below `tol` over `window` iterations, a line
 //! search without any Armijo point (after one retry with `H = I`), or `max_iter`.
@@ -28,6 +39,7 @@
 //! rejected (`f ≥ f̃`), so the model only saves exact evaluations.
 
 use super::SynthesisError;
+use super::local_model::{Plane, metric_step};
 
 /// Options of [`minimise`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,6 +52,9 @@ pub(crate) struct BfgsOptions {
     pub target: Option<f64>,
     pub c1: f64,
     pub c2: f64,
+    /// Step by the SQP of the objective's pieces where it has some
+    /// ([`Objective::pieces`]).
+    pub sqp: bool,
 }
 
 impl Default for BfgsOptions {
@@ -51,6 +66,7 @@ impl Default for BfgsOptions {
             target: None,
             c1: 1e-4,
             c2: 0.5,
+            sqp: true,
         }
     }
 }
@@ -111,6 +127,20 @@ pub(crate) trait Objective<A> {
     fn learn(&mut self, _base: &mut A, _found: &A) -> bool {
         false
     }
+
+    /// The smooth pieces of a max-type `f` at an exactly evaluated point (`aux` its
+    /// data): `f = max_k v_k` with `∇v_k` the piece's gradient. `None`: a plain BFGS step.
+    fn pieces(&self, _aux: &A) -> Option<Pieces> {
+        None
+    }
+}
+
+/// The pieces `v_k` of a max-type function at a point (`f = max_k v_k`), each with a key
+/// that names the same piece at another point.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Pieces {
+    pub planes: Vec<Plane>,
+    pub keys: Vec<usize>,
 }
 
 /// An objective without a model: a closure.
@@ -203,6 +233,21 @@ where
             d = cur.g.iter().map(|x| -x * h0).collect();
             gd = dot(&cur.g, &d);
         }
+        // At a kink between pieces: the SQP step of the pieces in the metric of `H`, and
+        // its predicted decrease in place of the directional derivative.
+        let mut multipliers: Option<(Pieces, Vec<f64>)> = None;
+        if let Some(pieces) = obj
+            .pieces(&cur.aux)
+            .filter(|p| opts.sqp && p.planes.len() > 1)
+        {
+            let (dq, model, lam) = metric_step(&pieces.planes, &h);
+            let pred = model - cur.f;
+            if pred.is_finite() && pred < 0.0 && dq.iter().all(|v| v.is_finite()) {
+                d = dq;
+                gd = pred;
+                multipliers = Some((pieces, lam));
+            }
+        }
         let (next, evals) = line_search(&cur, &d, gd, obj, opts)?;
         evaluations += evals;
         let Some(next) = next else {
@@ -216,7 +261,24 @@ where
         };
         iter += 1;
         let s: Vec<f64> = next.x.iter().zip(&cur.x).map(|(a, b)| a - b).collect();
-        let y: Vec<f64> = next.g.iter().zip(&cur.g).map(|(a, b)| a - b).collect();
+        // The curvature of the Lagrangian `Σ λ_k v_k` of an SQP step (its pieces at both
+        // ends), else of `f`'s active piece.
+        let lagrangian = multipliers.as_ref().and_then(|(old, lam)| {
+            let new = obj.pieces(&next.aux)?;
+            let mut y = vec![0.0; n];
+            for ((l, a), key) in lam.iter().zip(&old.planes).zip(&old.keys) {
+                if *l == 0.0 {
+                    continue;
+                }
+                let b = new.keys.iter().position(|k| k == key)?;
+                for (yi, (ga, gb)) in y.iter_mut().zip(a.grad.iter().zip(&new.planes[b].grad)) {
+                    *yi += l * (gb - ga);
+                }
+            }
+            Some(y)
+        });
+        let y: Vec<f64> =
+            lagrangian.unwrap_or_else(|| next.g.iter().zip(&cur.g).map(|(a, b)| a - b).collect());
         let sy = dot(&s, &y);
         if sy > 0.0 && sy.is_finite() {
             if first_update {
@@ -500,6 +562,81 @@ mod tests {
             }
             base.len() > before
         }
+    }
+
+    /// The three branches as the pieces of `f` (exact evaluations only).
+    struct Pieced {
+        evaluations: usize,
+    }
+
+    impl Objective<Vec<(f64, Vec<f64>)>> for Pieced {
+        fn eval(&mut self, x: &[f64]) -> Result<Evaluation<Vec<(f64, Vec<f64>)>>, SynthesisError> {
+            self.evaluations += 1;
+            let (v, g, _) = max_over(&[0, 1, 2], x);
+            Ok((v, g, (0..3).map(|k| branch(k, x)).collect()))
+        }
+        fn pieces(&self, aux: &Vec<(f64, Vec<f64>)>) -> Option<Pieces> {
+            Some(Pieces {
+                planes: aux
+                    .iter()
+                    .map(|(v, g)| Plane {
+                        value: *v,
+                        grad: g.clone(),
+                    })
+                    .collect(),
+                keys: vec![0, 1, 2],
+            })
+        }
+    }
+
+    #[test]
+    fn sqp_steps_on_the_pieces_reach_a_kinked_minimum_in_fewer_iterations() {
+        // The minimax of the three quadratics has a kink at its minimiser, where plain BFGS
+        // zig-zags; the SQP step of the pieces takes it in a few iterations.
+        let x0 = vec![3.0, 2.0];
+        let run = |sqp: bool| {
+            let mut obj = Pieced { evaluations: 0 };
+            let (f, g, aux) = obj.eval(&x0).expect("exact");
+            let start = Point {
+                x: x0.clone(),
+                f,
+                g,
+                aux,
+            };
+            let opts = BfgsOptions {
+                max_iter: 500,
+                tol: 1e-12,
+                sqp,
+                ..BfgsOptions::default()
+            };
+            minimise_objective(start, None, &mut obj, &opts, |_, _| {}).expect("runs")
+        };
+        let (with, without) = (run(true), run(false));
+        // The reference minimum: a fine grid around the minimiser both runs find.
+        let mut grid = f64::INFINITY;
+        let c = &without.best.x;
+        for i in -200..=200 {
+            for j in -200..=200 {
+                let x = [c[0] + i as f64 * 1e-4, c[1] + j as f64 * 1e-4];
+                grid = grid.min(max_over(&[0, 1, 2], &x).0);
+            }
+        }
+        assert!(
+            with.best.f <= grid + 1e-7,
+            "SQP {} vs grid {grid}",
+            with.best.f
+        );
+        assert!(
+            without.best.f <= grid + 1e-6,
+            "BFGS {} vs grid {grid}",
+            without.best.f
+        );
+        assert!(
+            2 * with.iterations < without.iterations,
+            "iterations: {} with SQP steps, {} without",
+            with.iterations,
+            without.iterations
+        );
     }
 
     #[test]

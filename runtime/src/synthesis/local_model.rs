@@ -59,6 +59,73 @@ pub(crate) fn tangent_step(planes: &[Plane], delta: f64) -> (Vec<f64>, f64) {
                 .sum()
         })
         .collect();
+    let lam = simplex_dual(planes, &q, delta);
+    let mut d = vec![0.0; n];
+    for (l, p) in lam.iter().zip(planes) {
+        if *l != 0.0 {
+            for (di, gi) in d.iter_mut().zip(&p.grad) {
+                *di -= l * gi / delta;
+            }
+        }
+    }
+    let model = model_value(planes, &d);
+    (d, model)
+}
+
+/// The step of the tangent program in the metric of a positive definite `h` (`n × n`,
+/// row-major: BFGS's inverse-Hessian estimate) instead of `(δ/2) ‖d‖²`:
+/// ```text
+///   min_d  max_k (v_k + g_kᵀ d) + (1/2) dᵀ h⁻¹ d,
+/// ```
+/// whose dual is `max_{λ ∈ Δ} λᵀv − (1/2) λᵀ (Gᵀ h G) λ`, `d = −h G λ` (the SQP step of a
+/// finite minimax with a quasi-Newton Hessian, as MATLAB's `fminimax`). With one plane it
+/// is BFGS's own step `−h g`. Returns `d`, the model's value at it, and `λ`.
+pub(crate) fn metric_step(planes: &[Plane], h: &[f64]) -> (Vec<f64>, f64, Vec<f64>) {
+    let k = planes.len();
+    let n = planes.first().map_or(0, |p| p.grad.len());
+    if k == 0 || n == 0 || h.len() != n * n {
+        return (vec![0.0; n], f64::NEG_INFINITY, vec![0.0; k]);
+    }
+    let hg: Vec<Vec<f64>> = planes
+        .iter()
+        .map(|p| {
+            (0..n)
+                .map(|i| (0..n).map(|j| h[i * n + j] * p.grad[j]).sum())
+                .collect()
+        })
+        .collect();
+    let q: Vec<f64> = (0..k * k)
+        .map(|ij| {
+            let (i, j) = (ij / k, ij % k);
+            planes[i].grad.iter().zip(&hg[j]).map(|(a, b)| a * b).sum()
+        })
+        .collect();
+    let lam = simplex_dual(planes, &q, 1.0);
+    let mut d = vec![0.0; n];
+    for (l, hgk) in lam.iter().zip(&hg) {
+        if *l != 0.0 {
+            for (di, x) in d.iter_mut().zip(hgk) {
+                *di -= l * x;
+            }
+        }
+    }
+    let model = model_value(planes, &d);
+    (d, model, lam)
+}
+
+/// `max_k (v_k + g_kᵀ d)`.
+fn model_value(planes: &[Plane], d: &[f64]) -> f64 {
+    planes
+        .iter()
+        .map(|p| p.value + p.grad.iter().zip(d).map(|(a, b)| a * b).sum::<f64>())
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// The maximiser over the simplex of `λᵀv − (1/2δ) λᵀQλ` (`Q` the `k × k` Gram matrix of
+/// the planes' gradients in the step's metric), by accelerated projected gradient from
+/// the best plane.
+fn simplex_dual(planes: &[Plane], q: &[f64], delta: f64) -> Vec<f64> {
+    let k = planes.len();
     let vmax = planes
         .iter()
         .map(|p| p.value)
@@ -95,19 +162,7 @@ pub(crate) fn tangent_step(planes: &[Plane], delta: f64) -> (Vec<f64>, f64) {
             break;
         }
     }
-    let mut d = vec![0.0; n];
-    for (l, p) in lam.iter().zip(planes) {
-        if *l != 0.0 {
-            for (di, gi) in d.iter_mut().zip(&p.grad) {
-                *di -= l * gi / delta;
-            }
-        }
-    }
-    let model = planes
-        .iter()
-        .map(|p| p.value + p.grad.iter().zip(&d).map(|(a, b)| a * b).sum::<f64>())
-        .fold(f64::NEG_INFINITY, f64::max);
-    (d, model)
+    lam
 }
 
 #[cfg(test)]
@@ -148,6 +203,98 @@ mod tests {
         let (d, model) = tangent_step(&planes, 100.0);
         assert!((d[0] + 0.02).abs() < 1e-9, "{d:?}");
         assert!((model - 0.96).abs() < 1e-9);
+    }
+
+    /// The primal of [`metric_step`]: `max_k (v_k + g_kᵀ d) + (1/2) dᵀ h⁻¹ d` (`hinv` given).
+    fn primal(planes: &[Plane], hinv: &[f64], d: &[f64]) -> f64 {
+        let n = d.len();
+        let quad: f64 = (0..n)
+            .map(|i| d[i] * (0..n).map(|j| hinv[i * n + j] * d[j]).sum::<f64>())
+            .sum();
+        model_value(planes, d) + 0.5 * quad
+    }
+
+    #[test]
+    fn metric_step_with_one_plane_is_the_quasi_newton_step() {
+        let planes = vec![Plane {
+            value: 2.0,
+            grad: vec![1.0, -2.0],
+        }];
+        let h = vec![2.0, 0.5, 0.5, 1.0];
+        let (d, model, lam) = metric_step(&planes, &h);
+        // d = −h g = −(2·1 + 0.5·(−2), 0.5·1 + 1·(−2)) = (−1, 1.5)
+        assert!(
+            (d[0] + 1.0).abs() < 1e-12 && (d[1] - 1.5).abs() < 1e-12,
+            "{d:?}"
+        );
+        assert!((model - (2.0 - 1.0 - 3.0)).abs() < 1e-12);
+        assert_eq!(lam, vec![1.0]);
+    }
+
+    #[test]
+    fn metric_step_in_the_scaled_identity_is_the_tangent_step() {
+        let planes = vec![
+            Plane {
+                value: 1.0,
+                grad: vec![1.0, 1.0, 0.5],
+            },
+            Plane {
+                value: 0.98,
+                grad: vec![-1.0, 1.0, 0.0],
+            },
+            Plane {
+                value: 0.7,
+                grad: vec![0.0, -3.0, 1.0],
+            },
+        ];
+        let delta = 7.0;
+        let h: Vec<f64> = (0..9)
+            .map(|ij| if ij % 4 == 0 { 1.0 / delta } else { 0.0 })
+            .collect();
+        let (d1, m1) = tangent_step(&planes, delta);
+        let (d2, m2, _) = metric_step(&planes, &h);
+        for (a, b) in d1.iter().zip(&d2) {
+            assert!((a - b).abs() < 1e-9, "{d1:?} vs {d2:?}");
+        }
+        assert!((m1 - m2).abs() < 1e-9);
+    }
+
+    #[test]
+    fn metric_step_minimises_its_primal() {
+        // A kink between two planes in a skewed metric: no small move of the step lowers
+        // the primal, and the step decreases the model.
+        let planes = vec![
+            Plane {
+                value: 1.0,
+                grad: vec![2.0, 1.0],
+            },
+            Plane {
+                value: 0.99,
+                grad: vec![-1.0, 1.5],
+            },
+            Plane {
+                value: 0.5,
+                grad: vec![0.3, -4.0],
+            },
+        ];
+        // h = [[1, 0.6], [0.6, 0.5]] (positive definite), h⁻¹ = [[0.5, −0.6], [−0.6, 1]]/0.14.
+        let h = vec![1.0, 0.6, 0.6, 0.5];
+        let det = 1.0 * 0.5 - 0.36;
+        let hinv = vec![0.5 / det, -0.6 / det, -0.6 / det, 1.0 / det];
+        let (d, model, lam) = metric_step(&planes, &h);
+        assert!(model < 1.0, "model {model}");
+        assert!((lam.iter().sum::<f64>() - 1.0).abs() < 1e-12 && lam.iter().all(|l| *l >= 0.0));
+        let best = primal(&planes, &hinv, &d);
+        for k in 0..64 {
+            let a = k as f64 * std::f64::consts::TAU / 64.0;
+            for r in [1e-4, 1e-3, 1e-2] {
+                let e = [d[0] + r * a.cos(), d[1] + r * a.sin()];
+                assert!(
+                    primal(&planes, &hinv, &e) >= best - 1e-10,
+                    "{e:?} lowers the primal below {best}"
+                );
+            }
+        }
     }
 
     #[test]

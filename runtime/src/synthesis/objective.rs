@@ -52,12 +52,20 @@ pub(crate) struct PointEvaluation {
     pub values: RequirementValues,
     /// Per requirement (empty when gradients were not asked for or the point is unstable).
     pub gradients: Vec<Vec<f64>>,
+    /// The other scenarios near a requirement's worst (value at least `NEAR_WORST` times
+    /// it), with their gradients: `(requirement, scenario, value, gradient)` (only with
+    /// gradients).
+    pub near_worst: Vec<(usize, usize, f64, Vec<f64>)>,
     /// Number of H∞ norm evaluations done.
     pub norm_evaluations: usize,
     /// Per scenario, per requirement: the peak frequency of its norm (rad/s, `∞` for the
     /// peak at infinity; empty for a scenario that was not stable enough to take norms).
     pub peaks: Vec<Vec<f64>>,
 }
+
+/// A scenario whose requirement value is at least this fraction of the worst scenario's
+/// is a piece of the descent's SQP step too (`PointEvaluation::near_worst`).
+const NEAR_WORST: f64 = 0.9;
 
 /// The H∞ tolerance of the optimiser's norm evaluations: the default (`1e-10`), that of
 /// `analyze` and `robust`. (At `1e-9` the optimiser of S&P Example 2.11 once settled where
@@ -385,6 +393,7 @@ impl TuningProblem {
                 stability,
             },
             gradients: Vec::new(),
+            near_worst: Vec::new(),
             norm_evaluations: count,
             peaks: Vec::new(),
         };
@@ -448,12 +457,21 @@ impl TuningProblem {
             .map(|r| per[worst[r]].norms[r].omega_peak)
             .collect();
         let mut gradients = Vec::new();
+        let mut near_worst = Vec::new();
         if with_gradients && values.iter().all(|v| v.is_finite()) {
             for (r, req) in self.requirements().iter().enumerate() {
                 let s = &per[worst[r]];
                 let gm =
                     s.cl.hinf_gradient_m(&req.inputs, &req.outputs, &s.norms[r])?;
                 gradients.push(self.pullback_m(theta, gm.as_ref())?);
+                for (j, s) in per.iter().enumerate() {
+                    let v = s.norms[r].value;
+                    if j != worst[r] && v >= NEAR_WORST * values[r] {
+                        let gm =
+                            s.cl.hinf_gradient_m(&req.inputs, &req.outputs, &s.norms[r])?;
+                        near_worst.push((r, j, v, self.pullback_m(theta, gm.as_ref())?));
+                    }
+                }
             }
         }
         Ok(PointEvaluation {
@@ -464,6 +482,7 @@ impl TuningProblem {
                 stability,
             },
             gradients,
+            near_worst,
             norm_evaluations: count,
             peaks: per
                 .iter()

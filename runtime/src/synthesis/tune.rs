@@ -16,10 +16,12 @@
 //!    `φ_α = 1` there and the next run can only lower `f` while keeping `g ≤ 1`) and repeat
 //!    until `f` stops decreasing (relative `1e-4`); if not, `α ← α/φ_α` (ask for less).
 //!    With only soft (only hard) requirements, `f` (`g`) is minimised directly.
-//!    BFGS's line search brackets on the peak model of `peak_model.rs` (the requirements'
-//!    `σ_max` maximised around the peaks known so far, without a Hamiltonian test) and
-//!    takes exact norms only at the step it ends on; a rejected step of the local model
-//!    keeps its cutting planes.
+//!    Each BFGS step is the SQP step of the weighted requirements as the pieces of `φ`
+//!    (each at its worst scenario and at the scenarios within `NEAR_WORST` of it,
+//!    `bfgs.rs`). BFGS's line search brackets on the peak model of `peak_model.rs` (the
+//!    requirements' `σ_max` maximised around the peaks known so far, without a
+//!    Hamiltonian test) and takes exact norms only at the step it ends on; a rejected
+//!    step of the local model keeps its cutting planes.
 //!
 //! The best run is chosen deterministically: feasible before infeasible, then the
 //! smaller objective (the smaller constraint for infeasible runs), then the smaller `k`.
@@ -29,7 +31,9 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use super::SynthesisError;
-use super::bfgs::{BfgsOptions, Evaluation, Objective, Point, minimise, minimise_objective};
+use super::bfgs::{
+    BfgsOptions, Evaluation, Objective, Pieces, Point, minimise, minimise_objective,
+};
 use super::objective::RequirementValues;
 use super::peak_model::{PeakSet, merge, peak_set};
 use super::problem::{RequirementKind, TuningProblem};
@@ -344,6 +348,9 @@ struct Aux {
     /// The peak frequencies the line search's model tracks from this point (`None` for a
     /// point that is not admissible or was itself modelled).
     peaks: Option<PeakSet>,
+    /// The weighted requirements as the pieces of `φ`, with their gradients (a point
+    /// evaluated exactly with gradients).
+    pieces: Option<Pieces>,
 }
 
 impl Aux {
@@ -354,6 +361,7 @@ impl Aux {
             soft,
             hard,
             peaks: None,
+            pieces: None,
         }
     }
 }
@@ -387,6 +395,10 @@ impl Objective<Aux> for Descent<'_> {
             (Some(b), Some(f)) => merge(b, f),
             _ => false,
         }
+    }
+
+    fn pieces(&self, aux: &Aux) -> Option<Pieces> {
+        aux.pieces.clone()
     }
 }
 
@@ -558,10 +570,27 @@ fn phi_at(
             if !(fs.is_finite() && gs.is_finite()) || (with_gradient && e.gradients.is_empty()) {
                 return Ok((f64::INFINITY, Vec::new(), Aux::without_values(fs, gs)));
             }
+            let w = weights(problem, s);
+            // A piece per requirement and scenario, keyed `r + nreq · j`.
+            let nreq = problem.requirements().len();
+            let pieces = with_gradient.then(|| {
+                let worst = &e.values.worst_scenario;
+                let own = (e.values.values.iter().zip(&e.gradients).enumerate())
+                    .map(|(r, (v, g))| (r, worst[r], *v, g));
+                let near = e.near_worst.iter().map(|(r, j, v, g)| (*r, *j, *v, g));
+                let mut p = Pieces::default();
+                for (r, j, v, g) in own.chain(near).filter(|(r, ..)| w[*r] > 0.0) {
+                    p.planes.push(super::local_model::Plane {
+                        value: w[r] * v,
+                        grad: g.iter().map(|x| w[r] * x).collect(),
+                    });
+                    p.keys.push(r + nreq * j);
+                }
+                p
+            });
             let (phi, grad) = if with_gradient {
                 scalarise(problem, s, &e.values.values, &e.gradients)
             } else {
-                let w = weights(problem, s);
                 let phi = e
                     .values
                     .values
@@ -580,6 +609,7 @@ fn phi_at(
                     soft: fs,
                     hard: gs,
                     peaks: Some(peak_set(&e.peaks)),
+                    pieces,
                 },
             ))
         }
