@@ -112,16 +112,29 @@ fn best_of(
 ) -> Result<(Vec<f64>, f64, usize), String> {
     let gs = gammas_at(plant, points)?;
     let failed = gs.iter().filter(|g| g.is_none()).count();
-    let (mut best, mut best_score) = (points[0].clone(), f64::NEG_INFINITY);
-    for (p, g) in points.iter().zip(&gs) {
+    let (i, best_score) =
+        worst_scored(bridge, plant, &gs, f0, g0).unwrap_or((0, f64::NEG_INFINITY));
+    Ok((points[i].clone(), best_score, failed))
+}
+
+/// The index and [`score`] of the worst-scoring evaluated point of `gs` (the first of
+/// equals); `None` if none was evaluated.
+fn worst_scored(
+    bridge: &PlantBridge,
+    plant: &GeneralizedPlant,
+    gs: &[Option<Vec<f64>>],
+    f0: f64,
+    g0: f64,
+) -> Option<(usize, f64)> {
+    let mut worst: Option<(usize, f64)> = None;
+    for (i, g) in gs.iter().enumerate() {
         let Some(g) = g else { continue };
         let s = score(bridge, plant, g, f0, g0);
-        if s > best_score {
-            best = p.clone();
-            best_score = s;
+        if worst.is_none_or(|(_, w)| s > w) {
+            worst = Some((i, s));
         }
     }
-    Ok((best, best_score, failed))
+    worst
 }
 
 /// The worst point for the plant's current tunables: the best of the search points,
@@ -222,9 +235,8 @@ pub(super) fn settle_on_check(
     let gs = gammas_at(plant, check)?;
     let evals = w.evals + check.len();
     let failed = w.failed + gs.iter().filter(|g| g.is_none()).count();
-    // The largest violation of a hard bound, and the worst score.
+    // The largest violation of a hard bound, else the worst score if above `w`'s.
     let mut violation = (1.0 + HARD_TOL, None);
-    let mut worst = (w.score, None);
     for (i, g) in gs.iter().enumerate() {
         let Some(g) = g else { continue };
         for ((r, v), b) in plant.requirements.iter().zip(g).zip(&bridge.bounds) {
@@ -232,13 +244,9 @@ pub(super) fn settle_on_check(
                 violation = (if v.is_nan() { f64::INFINITY } else { v / b }, Some(i));
             }
         }
-        let s = score(bridge, plant, g, f0, g0);
-        if s > worst.0 {
-            worst = (s, Some(i));
-        }
     }
-    let pick = violation.1.or(worst.1);
-    Ok(match pick {
+    let worst = worst_scored(bridge, plant, &gs, f0, g0).filter(|&(_, s)| s > w.score);
+    Ok(match violation.1.or(worst.map(|(i, _)| i)) {
         Some(i) => Worst {
             delta: check[i].clone(),
             evals,
