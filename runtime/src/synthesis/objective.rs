@@ -99,18 +99,24 @@ fn modulus_scale(ev: &[c64]) -> f64 {
 }
 
 fn abscissa(a: MatRef<'_, f64>) -> Result<f64, SynthesisError> {
-    abscissa_skipping(a, false)
+    abscissa_skipping(a, false, f64::INFINITY)
 }
 
+/// The spectral abscissa of `a` (hidden zero modes left out when `skip_zero`), or `+∞`
+/// when a pole lies at `|λ| ≥ max_radius` (not admissible: [`TuningProblem::with_max_radius`]).
 pub(super) fn abscissa_skipping(
     a: MatRef<'_, f64>,
     skip_zero: bool,
+    max_radius: f64,
 ) -> Result<f64, SynthesisError> {
     if a.nrows() == 0 {
         return Ok(f64::NEG_INFINITY);
     }
     let ev = crate::eig::real_eigenvalues(a, "closed-loop A")?;
     let scale = modulus_scale(&ev);
+    if scale >= max_radius {
+        return Ok(f64::INFINITY);
+    }
     let alpha = ev
         .iter()
         .filter(|z| !skipped(**z, skip_zero, scale))
@@ -403,7 +409,8 @@ impl TuningProblem {
         let opts = norm_options();
         let one = |p| -> Result<ScenarioEvaluation, SynthesisError> {
             let cl = self.close(p, theta)?;
-            let alpha = abscissa_skipping(cl.a(), self.hidden_zero_modes())? + decay;
+            let alpha =
+                abscissa_skipping(cl.a(), self.hidden_zero_modes(), self.max_radius())? + decay;
             if alpha >= 0.0 {
                 return Ok(ScenarioEvaluation {
                     cl,

@@ -165,7 +165,10 @@ impl TuningProblem {
         decay: f64,
     ) -> Result<Option<ScenarioModel>, SynthesisError> {
         let cl = self.close(plant, theta)?;
-        if cl.ncl > 0 && abscissa_skipping(cl.a(), self.hidden_zero_modes())? + decay >= 0.0 {
+        if cl.ncl > 0
+            && abscissa_skipping(cl.a(), self.hidden_zero_modes(), self.max_radius())? + decay
+                >= 0.0
+        {
             return Ok(Some(ScenarioModel::Unstable));
         }
         if tracked.len() != self.requirements().len() {

@@ -61,6 +61,12 @@ impl Requirement {
     }
 }
 
+/// The default bound on the closed-loop spectral radius, rad/s: systune's `MaxRadius`
+/// (1e8). Without it a descent step can reach a controller with a pole at 1e42 rad/s, a
+/// closed loop whose eigenvalues and norms no longer mean anything (every eigenvalue below
+/// `1e-9 · 1e42` then looks like a hidden zero mode).
+pub const DEFAULT_MAX_RADIUS: f64 = 1e8;
+
 /// A structured H∞ tuning problem (see the module documentation).
 #[derive(Debug, Clone)]
 pub struct TuningProblem {
@@ -69,6 +75,7 @@ pub struct TuningProblem {
     blocks: Vec<TunableBlock>,
     requirements: Vec<Requirement>,
     min_decay: f64,
+    max_radius: f64,
     controller_margin: f64,
     hidden_zero_modes: bool,
     nu: usize,
@@ -77,7 +84,8 @@ pub struct TuningProblem {
 
 impl TuningProblem {
     /// Builds and checks a problem. Defaults: closed-loop decay rate `0` (every closed-loop
-    /// pole in `Re s < 0`), controller stability margin `0`.
+    /// pole in `Re s < 0`), closed-loop spectral radius below [`DEFAULT_MAX_RADIUS`],
+    /// controller stability margin `0`.
     pub fn new(
         scenarios: Vec<StateSpace>,
         blocks: Vec<TunableBlock>,
@@ -136,6 +144,7 @@ impl TuningProblem {
             blocks,
             requirements,
             min_decay: 0.0,
+            max_radius: DEFAULT_MAX_RADIUS,
             controller_margin: 0.0,
             hidden_zero_modes: false,
             nu,
@@ -151,6 +160,18 @@ impl TuningProblem {
             )));
         }
         self.min_decay = decay;
+        Ok(self)
+    }
+
+    /// Requires every closed-loop pole in `|s| < radius` (rad/s, finite and `> 0`): a point
+    /// beyond it is not admissible (`φ = +∞`), as a point that is not stable enough.
+    pub fn with_max_radius(mut self, radius: f64) -> Result<Self, SynthesisError> {
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(SynthesisError::InvalidProblem(format!(
+                "maximum closed-loop spectral radius must be finite and > 0, got {radius}"
+            )));
+        }
+        self.max_radius = radius;
         Ok(self)
     }
 
@@ -190,6 +211,7 @@ impl TuningProblem {
         let p = Self::new(scenarios, self.blocks.clone(), self.requirements.clone())?;
         Ok(Self {
             min_decay: self.min_decay,
+            max_radius: self.max_radius,
             controller_margin: self.controller_margin,
             hidden_zero_modes: self.hidden_zero_modes,
             ..p
@@ -211,6 +233,10 @@ impl TuningProblem {
     /// The minimum closed-loop decay rate.
     pub fn min_decay(&self) -> f64 {
         self.min_decay
+    }
+    /// The bound on the closed-loop spectral radius (rad/s).
+    pub fn max_radius(&self) -> f64 {
+        self.max_radius
     }
     /// The controller stability margin.
     pub fn controller_margin(&self) -> f64 {

@@ -250,6 +250,56 @@ fn stability_gradient_matches_central_differences() {
     }
 }
 
+/// A closed-loop pole beyond the spectral-radius bound makes a point inadmissible, as an
+/// unstable one: `φ = +∞` in the exact values and in the line search's peak model; a bound
+/// above every pole changes nothing.
+#[test]
+fn a_pole_beyond_the_max_radius_is_not_admissible() {
+    use super::peak_model::peak_set;
+    let blocks = blocks_for_tests();
+    let requirements = vec![Requirement::soft("all", vec![0, 1], vec![0, 1])];
+    let problem = (1..200)
+        .map(|seed| {
+            TuningProblem::new(
+                vec![random_plant(&blocks, seed)],
+                blocks.clone(),
+                requirements.clone(),
+            )
+            .expect("valid problem")
+        })
+        .find(|p| {
+            let theta = p.initial_parameters().expect("initial value");
+            p.stability_measure(&theta).is_ok_and(|(h, _)| h < 0.0)
+        })
+        .expect("a stable random plant among 200");
+    let theta = problem.initial_parameters().expect("initial value");
+    let cl = problem.closed_loop(0, &theta).expect("closed loop");
+    let radius = crate::eig::real_eigenvalues(cl.a(), "test")
+        .expect("eigenvalues")
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max);
+    let base = problem.evaluate(&theta).expect("values");
+    assert!(base.values[0].is_finite() && base.stability < 0.0);
+    let wide = problem
+        .clone()
+        .with_max_radius(2.0 * radius)
+        .expect("valid");
+    assert_eq!(wide.evaluate(&theta).expect("values").values, base.values);
+    let tight = problem.with_max_radius(0.5 * radius).expect("valid");
+    let v = tight.evaluate(&theta).expect("values");
+    assert!(v.values[0] == f64::INFINITY && v.stability >= 0.0, "{v:?}");
+    let peaks = peak_set(&[vec![base.peak_frequency[0]]]);
+    let model = tight
+        .peak_model(&theta, &[1.0], &peaks)
+        .expect("model")
+        .expect("formed");
+    assert_eq!(model.0, f64::INFINITY);
+    for bad in [0.0, -1.0, f64::INFINITY, f64::NAN] {
+        assert!(wide.clone().with_max_radius(bad).is_err(), "{bad}");
+    }
+}
+
 /// The peak model of the line search (`peak_model.rs`) against the exact requirement
 /// values: equal, with the same subgradient, at the point whose peaks it tracks; never
 /// above them around it.
