@@ -2,12 +2,15 @@
 //! `tests/data/hinf` (the same matrices as the peer benchmark `hinf_norm_bench.py`):
 //! `hinf/<name>` is one full `hinf_norm` call (equilibration, poles, level-set iteration,
 //! peak refinement), `freqresp_1000/<name>` a 1000-point response on a log grid from
-//! 1e-2 to 1e3 rad/s (Hessenberg evaluator, rayon over frequencies).
+//! 1e-2 to 1e3 rad/s (Hessenberg evaluator, rayon over frequencies). `fireball_gamma1`
+//! (`benches/data`, no peer) is the size the FIREBall tuning works at: the closed loop's γ1
+//! channel at nominal parameters, 157 states less its hidden zero mode, 8 inputs, 3 outputs.
 
 use std::path::PathBuf;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use skychain_runtime::StateSpace;
+use skychain_runtime::analysis::remove_hidden_zero_modes;
 use skychain_runtime::freqresp::{freqresp, logspace};
 use skychain_runtime::norms::hinf_norm;
 
@@ -26,24 +29,32 @@ fn rows(v: &serde_json::Value, key: &str) -> Vec<Vec<f64>> {
         .collect()
 }
 
+fn load(path: PathBuf) -> StateSpace {
+    let text = std::fs::read_to_string(path).expect("system file");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("valid JSON");
+    StateSpace::from_rows(
+        &rows(&v, "A"),
+        &rows(&v, "B"),
+        &rows(&v, "C"),
+        &rows(&v, "D"),
+    )
+    .expect("consistent system")
+}
+
 fn systems() -> Vec<(String, StateSpace)> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/hinf");
-    ["flex3", "n10", "n50", "n100", "n200"]
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let dir = root.join("tests/data/hinf");
+    let mut all: Vec<(String, StateSpace)> = ["flex3", "n10", "n50", "n100", "n200"]
         .iter()
         .map(|name| {
-            let text = std::fs::read_to_string(dir.join(format!("{name}.json")))
-                .expect("reference system file");
-            let v: serde_json::Value = serde_json::from_str(&text).expect("valid JSON");
-            let sys = StateSpace::from_rows(
-                &rows(&v, "A"),
-                &rows(&v, "B"),
-                &rows(&v, "C"),
-                &rows(&v, "D"),
-            )
-            .expect("consistent system");
+            let sys = load(dir.join(format!("{name}.json")));
             ((*name).to_string(), sys)
         })
-        .collect()
+        .collect();
+    let fireball = load(root.join("benches/data/fireball_gamma1.json"));
+    let (fireball, _) = remove_hidden_zero_modes(&fireball, 1e-15).expect("hidden mode removal");
+    all.push(("fireball_gamma1".to_string(), fireball));
+    all
 }
 
 fn bench(c: &mut Criterion) {

@@ -2,7 +2,7 @@
 //!
 //! This module owns [`FrequencyEvaluator`], [`freqresp`], [`sigma`] and [`logspace`].
 //! The state matrix is reduced once to upper Hessenberg form by an orthogonal similarity
-//! `A = Q H Qᵀ` (nalgebra's Householder reduction); `QᵀB` and `CQ` are precomputed.
+//! `A = Q H Qᵀ` (faer's Householder reduction); `QᵀB` and `CQ` are precomputed.
 //! At each frequency `jωI − H` is factorised by Gaussian elimination with partial pivoting
 //! specialised to Hessenberg matrices (one subdiagonal entry to eliminate per column,
 //! pivoting between two adjacent rows), O(n²), and `G = CQ (jωI − H)⁻¹ QᵀB + D` follows in
@@ -12,8 +12,8 @@
 //! singular (a pole on the imaginary axis) is [`LtiError::Singular`], never NaN.
 //! Frequencies are parallelised with rayon.
 
-use faer::{Mat, MatRef, c64};
-use nalgebra::DMatrix;
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::{Conj, Mat, MatRef, Par, Spec, c64};
 use rayon::prelude::*;
 
 use crate::{LtiError, StateSpace};
@@ -36,66 +36,289 @@ pub struct FrequencyEvaluator {
     hnorm: f64,
 }
 
+/// `A = Q H Qᵀ` by faer's Householder reduction to upper Hessenberg form, with `QᵀB` and
+/// `CQ` (the reflectors applied to `B` and `C`, `Q` never formed). Entries of `H` below its
+/// subdiagonal are not referenced by the callers.
+fn hessenberg_with(sys: &StateSpace) -> (Mat<f64>, Mat<f64>, Mat<f64>) {
+    use faer::linalg::evd::hessenberg;
+    use faer::linalg::householder as hh;
+    let (n, m, p) = (sys.nstates(), sys.ninputs(), sys.noutputs());
+    let mut a = sys.a().to_owned();
+    let mut qb = sys.b().to_owned();
+    let mut cq = sys.c().to_owned();
+    if n < 3 {
+        return (a, qb, cq); // already Hessenberg: Q = I
+    }
+    let par = Par::Seq;
+    let bs = faer::linalg::qr::no_pivoting::factor::recommended_block_size::<f64>(n - 1, n - 1);
+    let mut factor = Mat::<f64>::zeros(bs, n - 1);
+    let params: Spec<hessenberg::HessenbergParams, f64> = Spec::default();
+    let mut mem = MemBuffer::new(StackReq::any_of(&[
+        hessenberg::hessenberg_in_place_scratch::<f64>(n, bs, par, params),
+        hh::apply_block_householder_sequence_transpose_on_the_left_in_place_scratch::<f64>(
+            n - 1,
+            bs,
+            m,
+        ),
+        hh::apply_block_householder_sequence_on_the_right_in_place_scratch::<f64>(n - 1, bs, p),
+    ]));
+    let stack = MemStack::new(&mut mem);
+    hessenberg::hessenberg_in_place(a.as_mut(), factor.as_mut(), par, stack, params);
+    let basis = a.as_ref().submatrix(1, 0, n - 1, n - 1);
+    hh::apply_block_householder_sequence_transpose_on_the_left_in_place_with_conj(
+        basis,
+        factor.as_ref(),
+        Conj::No,
+        qb.as_mut().submatrix_mut(1, 0, n - 1, m),
+        par,
+        stack,
+    );
+    hh::apply_block_householder_sequence_on_the_right_in_place_with_conj(
+        basis,
+        factor.as_ref(),
+        Conj::No,
+        cq.as_mut().submatrix_mut(0, 1, p, n - 1),
+        par,
+        stack,
+    );
+    (a, qb, cq)
+}
+
 /// LU factors of `jωI − H` (Hessenberg, partial pivoting between adjacent rows).
+///
+/// The triangular factor is stored with its real and imaginary parts apart, so that every
+/// loop of the factorisation and of the solves runs over contiguous `f64` slices that the
+/// compiler vectorises.
 #[derive(Debug, Clone)]
 pub(crate) struct HessenbergLu {
     n: usize,
-    /// Upper triangular factor, row-major `n × n` (only `j ≥ i` is meaningful).
-    u: Vec<c64>,
+    /// Upper triangular factor, row-major `n × n` (only `j ≥ i` is meaningful): real parts.
+    u_re: Vec<f64>,
+    /// Imaginary parts of the upper triangular factor.
+    u_im: Vec<f64>,
     /// `swap[k]`: rows `k` and `k + 1` were exchanged at step `k`.
     swap: Vec<bool>,
     /// Multiplier of step `k` (row `k + 1` −= `mult[k]` · row `k`).
     mult: Vec<c64>,
 }
 
+/// `(Σ aᵣ xᵣ − aᵢ xᵢ, Σ aᵣ xᵢ + aᵢ xᵣ)`, the complex dot product `Σ a x` of planar vectors,
+/// with four running sums per part.
+fn planar_dot(ar: &[f64], ai: &[f64], xr: &[f64], xi: &[f64]) -> (f64, f64) {
+    let mut re = [0.0_f64; 4];
+    let mut im = [0.0_f64; 4];
+    let chunks = ar.len() / 4;
+    for c in 0..chunks {
+        let o = 4 * c;
+        for k in 0..4 {
+            let (a, b, x, y) = (ar[o + k], ai[o + k], xr[o + k], xi[o + k]);
+            re[k] += a * x - b * y;
+            im[k] += a * y + b * x;
+        }
+    }
+    let (mut tr, mut ti) = (
+        (re[0] + re[1]) + (re[2] + re[3]),
+        (im[0] + im[1]) + (im[2] + im[3]),
+    );
+    for k in 4 * chunks..ar.len() {
+        let (a, b, x, y) = (ar[k], ai[k], xr[k], xi[k]);
+        tr += a * x - b * y;
+        ti += a * y + b * x;
+    }
+    (tr, ti)
+}
+
+/// `x −= s · a` for planar vectors `x`, `a` and a complex scalar `s`.
+fn planar_axpy(xr: &mut [f64], xi: &mut [f64], s: c64, ar: &[f64], ai: &[f64]) {
+    for (((x, y), &a), &b) in xr.iter_mut().zip(xi.iter_mut()).zip(ar).zip(ai) {
+        *x -= s.re * a - s.im * b;
+        *y -= s.re * b + s.im * a;
+    }
+}
+
 impl HessenbergLu {
+    /// Solves `(jωI − H) x = r` in place for one planar right-hand side.
+    fn solve_planar(&self, xr: &mut [f64], xi: &mut [f64]) {
+        let n = self.n;
+        for k in 0..n.saturating_sub(1) {
+            if self.swap[k] {
+                xr.swap(k, k + 1);
+                xi.swap(k, k + 1);
+            }
+            let l = self.mult[k];
+            let v = c64::new(xr[k], xi[k]);
+            let d = l * v;
+            xr[k + 1] -= d.re;
+            xi[k + 1] -= d.im;
+        }
+        for i in (0..n).rev() {
+            let (rr, ri) = (
+                &self.u_re[i * n..(i + 1) * n],
+                &self.u_im[i * n..(i + 1) * n],
+            );
+            let (sr, si) = planar_dot(&rr[i + 1..], &ri[i + 1..], &xr[i + 1..], &xi[i + 1..]);
+            let s = c64::new(xr[i] - sr, xi[i] - si) / c64::new(rr[i], ri[i]);
+            xr[i] = s.re;
+            xi[i] = s.im;
+        }
+    }
+
+    /// Solves the transposed system `(jωI − H)ᵀ x = r` (transpose, not conjugate
+    /// transpose) in place for one planar right-hand side.
+    ///
+    /// With `E (jωI − H) = U` (the row operations `E` of the factorisation),
+    /// `(jωI − H)ᵀ = Uᵀ E⁻ᵀ`: forward substitution with `Uᵀ` (row `j` of `U` is contiguous,
+    /// so each step is an axpy), then `x = Eᵀ z`, the elementary operations transposed in
+    /// reverse order.
+    fn solve_transpose_planar(&self, zr: &mut [f64], zi: &mut [f64]) {
+        let n = self.n;
+        for j in 0..n {
+            let (rr, ri) = (
+                &self.u_re[j * n..(j + 1) * n],
+                &self.u_im[j * n..(j + 1) * n],
+            );
+            let zj = c64::new(zr[j], zi[j]) / c64::new(rr[j], ri[j]);
+            zr[j] = zj.re;
+            zi[j] = zj.im;
+            let (tr, ti) = (&mut zr[j + 1..], &mut zi[j + 1..]);
+            planar_axpy(tr, ti, zj, &rr[j + 1..], &ri[j + 1..]);
+        }
+        for s in (0..n.saturating_sub(1)).rev() {
+            let next = c64::new(zr[s + 1], zi[s + 1]);
+            let d = self.mult[s] * next;
+            zr[s] -= d.re;
+            zi[s] -= d.im;
+            if self.swap[s] {
+                zr.swap(s, s + 1);
+                zi.swap(s, s + 1);
+            }
+        }
+    }
+
     /// Solves `(jωI − H) X = R` in place; `rhs` is row-major `n × r`.
     pub(crate) fn solve_in_place(&self, rhs: &mut [c64], r: usize) {
         let n = self.n;
         debug_assert_eq!(rhs.len(), n * r);
-        for k in 0..n.saturating_sub(1) {
-            if self.swap[k] {
-                for c in 0..r {
-                    rhs.swap(k * r + c, (k + 1) * r + c);
-                }
+        let (mut xr, mut xi) = (vec![0.0; n], vec![0.0; n]);
+        for c in 0..r {
+            for k in 0..n {
+                xr[k] = rhs[k * r + c].re;
+                xi[k] = rhs[k * r + c].im;
             }
-            let l = self.mult[k];
-            for c in 0..r {
-                let v = rhs[k * r + c];
-                rhs[(k + 1) * r + c] -= l * v;
+            self.solve_planar(&mut xr, &mut xi);
+            for k in 0..n {
+                rhs[k * r + c] = c64::new(xr[k], xi[k]);
             }
         }
-        let mut acc = vec![c64::new(0.0, 0.0); r];
-        for i in (0..n).rev() {
-            acc.copy_from_slice(&rhs[i * r..(i + 1) * r]);
-            let row = &self.u[i * n..(i + 1) * n];
-            for j in (i + 1)..n {
-                let uij = row[j];
-                let xj = &rhs[j * r..(j + 1) * r];
-                for (a, x) in acc.iter_mut().zip(xj) {
-                    *a -= uij * *x;
-                }
+    }
+
+    /// Solves `(jωI − H)ᵀ x = r` in place for each of the `k` right-hand sides stored one
+    /// after the other (`rhs[c n .. (c + 1) n]` is right-hand side `c`).
+    pub(crate) fn solve_transpose_in_place(&self, rhs: &mut [c64], k: usize) {
+        let n = self.n;
+        debug_assert_eq!(rhs.len(), n * k);
+        let (mut zr, mut zi) = (vec![0.0; n], vec![0.0; n]);
+        for z in rhs.chunks_exact_mut(n.max(1)).take(k) {
+            for (i, v) in z.iter().enumerate() {
+                zr[i] = v.re;
+                zi[i] = v.im;
             }
-            let inv = c64::new(1.0, 0.0) / row[i];
-            for (c, a) in acc.iter().enumerate() {
-                rhs[i * r + c] = *a * inv;
+            self.solve_transpose_planar(&mut zr, &mut zi);
+            for (i, v) in z.iter_mut().enumerate() {
+                *v = c64::new(zr[i], zi[i]);
             }
         }
     }
 }
 
+/// `G(jω)` at one frequency with the factors that give its directional derivatives
+/// `uᴴ (dG/dω) v` for one more solve ([`FrequencyEvaluator::eval_factored`]).
+#[derive(Debug, Clone)]
+pub(crate) struct FactoredResponse {
+    /// `G(jω)` (`p × m`).
+    pub g: Mat<c64>,
+    lu: HessenbergLu,
+    /// `p ≤ m`: `Y = CQ (jωI − H)⁻¹`, row `i` at `[i n .. (i + 1) n]`;
+    /// `p > m`: `X = (jωI − H)⁻¹ QᵀB`, row-major `n × m`.
+    side: Vec<c64>,
+    left: bool,
+}
+
 impl FrequencyEvaluator {
+    /// `G(jω)` by `min(p, m)` solves with the Hessenberg factors of `jωI − H`, kept for
+    /// [`Self::derivative_along`]. [`LtiError::Singular`] if `jω` is (numerically) a pole.
+    pub(crate) fn eval_factored(&self, omega: f64) -> Result<FactoredResponse, LtiError> {
+        let (n, m, p) = (self.n, self.m, self.p);
+        let mut g = Mat::<c64>::from_fn(p, m, |i, j| c64::new(self.d[(i, j)], 0.0));
+        if n == 0 {
+            return Err(LtiError::InvalidArgument(
+                "eval_factored of a static gain".into(),
+            ));
+        }
+        let lu = self.factor(omega)?;
+        let left = p <= m;
+        let side = if left {
+            // Yᵀ = (jωI − H)⁻ᵀ (CQ)ᵀ; G = D + Y QᵀB.
+            let mut y: Vec<c64> = self.cq.iter().map(|&x| c64::new(x, 0.0)).collect();
+            lu.solve_transpose_in_place(&mut y, p);
+            for i in 0..p {
+                let yi = &y[i * n..(i + 1) * n];
+                for (k, &yik) in yi.iter().enumerate() {
+                    let qb = &self.qb[k * m..(k + 1) * m];
+                    for (c, &b) in qb.iter().enumerate() {
+                        g[(i, c)] += yik * b;
+                    }
+                }
+            }
+            y
+        } else {
+            let mut x = self.qb_rhs();
+            lu.solve_in_place(&mut x, m);
+            g += self.apply_cq(&x, m);
+            x
+        };
+        Ok(FactoredResponse { g, lu, side, left })
+    }
+
+    /// `uᴴ (dG/dω) v` at the frequency of `f`, with `dG/dω = −j C (jωI − A)⁻² B`: one more
+    /// solve with a single right-hand side.
+    pub(crate) fn derivative_along(&self, f: &FactoredResponse, u: &[c64], v: &[c64]) -> c64 {
+        let (n, m, p) = (self.n, self.m, self.p);
+        debug_assert!(u.len() == p && v.len() == m);
+        // uᴴ dG v = −j w (jωI − H)⁻¹ r = −j zᵀ r with z = (jωI − H)⁻ᵀ wᵀ, where
+        // p ≤ m: w = uᴴ Y, r = QᵀB v;   p > m: w = uᴴ CQ, r = X v.
+        let mut z = vec![c64::new(0.0, 0.0); n];
+        for (i, &ui) in u.iter().enumerate() {
+            let uc = ui.conj();
+            if f.left {
+                for (zk, &y) in z.iter_mut().zip(&f.side[i * n..(i + 1) * n]) {
+                    *zk += uc * y;
+                }
+            } else {
+                for (zk, &c) in z.iter_mut().zip(&self.cq[i * n..(i + 1) * n]) {
+                    *zk += uc * c;
+                }
+            }
+        }
+        f.lu.solve_transpose_in_place(&mut z, 1);
+        let mut acc = c64::new(0.0, 0.0);
+        for (k, &zk) in z.iter().enumerate() {
+            let rk: c64 = if f.left {
+                let qb = &self.qb[k * m..(k + 1) * m];
+                qb.iter().zip(v).map(|(&b, &vc)| vc * b).sum()
+            } else {
+                let x = &f.side[k * m..(k + 1) * m];
+                x.iter().zip(v).map(|(&x, &vc)| x * vc).sum()
+            };
+            acc += zk * rk;
+        }
+        acc * c64::new(0.0, -1.0)
+    }
+
     /// Reduces `A` to Hessenberg form once and precomputes `QᵀB`, `CQ`.
     pub fn new(sys: &StateSpace) -> Result<Self, LtiError> {
         let (n, m, p) = (sys.nstates(), sys.ninputs(), sys.noutputs());
-        let a = sys.a();
-        let (q, hm) = if n > 0 {
-            let am = DMatrix::<f64>::from_fn(n, n, |i, j| a[(i, j)]);
-            let (q, h) = am.hessenberg().unpack();
-            (q, h)
-        } else {
-            (DMatrix::zeros(0, 0), DMatrix::zeros(0, 0))
-        };
+        let (hm, qbm, cqm) = hessenberg_with(sys);
         let mut h = vec![0.0; n * n];
         let mut hnorm = 0.0_f64;
         for i in 0..n {
@@ -106,29 +329,12 @@ impl FrequencyEvaluator {
             }
             hnorm = hnorm.max(rs);
         }
-        let (b, c) = (sys.b(), sys.c());
-        let mut qb = vec![0.0; n * m];
-        for i in 0..n {
-            for k in 0..n {
-                let qki = q[(k, i)];
-                if qki != 0.0 {
-                    for j in 0..m {
-                        qb[i * m + j] += qki * b[(k, j)];
-                    }
-                }
-            }
-        }
-        let mut cq = vec![0.0; p * n];
-        for i in 0..p {
-            for k in 0..n {
-                let cik = c[(i, k)];
-                if cik != 0.0 {
-                    for j in 0..n {
-                        cq[i * n + j] += cik * q[(k, j)];
-                    }
-                }
-            }
-        }
+        let qb: Vec<f64> = (0..n * m)
+            .map(|k| qbm[(k / m.max(1), k % m.max(1))])
+            .collect();
+        let cq: Vec<f64> = (0..p * n)
+            .map(|k| cqm[(k / n.max(1), k % n.max(1))])
+            .collect();
         if h.iter().chain(&qb).chain(&cq).any(|v| !v.is_finite()) {
             return Err(LtiError::NonFinite {
                 context: "Hessenberg reduction of A".into(),
@@ -196,40 +402,49 @@ impl FrequencyEvaluator {
                 "frequency response at non-finite ω = {omega}"
             )));
         }
-        let mut u = vec![c64::new(0.0, 0.0); n * n];
+        let mut u_re = vec![0.0; n * n];
+        let mut u_im = vec![0.0; n * n];
         for i in 0..n {
             for j in i.saturating_sub(1)..n {
-                u[i * n + j] = c64::new(-self.h[i * n + j], 0.0);
+                u_re[i * n + j] = -self.h[i * n + j];
             }
-            u[i * n + i] += c64::new(0.0, omega);
+            u_im[i * n + i] = omega;
         }
+        let norm = |re: f64, im: f64| re.hypot(im);
         let mut swap = vec![false; n];
         let mut mult = vec![c64::new(0.0, 0.0); n];
         for k in 0..n.saturating_sub(1) {
             let (top, below) = (k * n, (k + 1) * n);
-            if u[below + k].norm() > u[top + k].norm() {
+            if norm(u_re[below + k], u_im[below + k]) > norm(u_re[top + k], u_im[top + k]) {
                 for j in k..n {
-                    u.swap(top + j, below + j);
+                    u_re.swap(top + j, below + j);
+                    u_im.swap(top + j, below + j);
                 }
                 swap[k] = true;
             }
-            let piv = u[top + k];
+            let piv = c64::new(u_re[top + k], u_im[top + k]);
             if piv == c64::new(0.0, 0.0) {
                 continue; // the subdiagonal is zero too: nothing to eliminate
             }
-            let l = u[below + k] / piv;
+            let l = c64::new(u_re[below + k], u_im[below + k]) / piv;
             mult[k] = l;
-            u[below + k] = c64::new(0.0, 0.0);
-            let (head, tail) = u.split_at_mut(below);
-            for (x, y) in tail[k + 1..n].iter_mut().zip(&head[top + k + 1..top + n]) {
-                *x -= l * *y;
-            }
+            u_re[below + k] = 0.0;
+            u_im[below + k] = 0.0;
+            let (head_re, tail_re) = u_re.split_at_mut(below);
+            let (head_im, tail_im) = u_im.split_at_mut(below);
+            planar_axpy(
+                &mut tail_re[k + 1..n],
+                &mut tail_im[k + 1..n],
+                l,
+                &head_re[top + k + 1..top + n],
+                &head_im[top + k + 1..top + n],
+            );
         }
         let tiny =
             4.0 * f64::EPSILON * (n as f64) * (self.hnorm + omega.abs()).max(f64::MIN_POSITIVE);
         for k in 0..n {
-            let ukk = u[k * n + k];
-            if ukk.norm().is_nan() || ukk.norm() <= tiny {
+            let ukk = norm(u_re[k * n + k], u_im[k * n + k]);
+            if ukk.is_nan() || ukk <= tiny {
                 return Err(LtiError::Singular {
                     context: "resolvent (jωI − A)".into(),
                     detail: format!(
@@ -238,7 +453,13 @@ impl FrequencyEvaluator {
                 });
             }
         }
-        Ok(HessenbergLu { n, u, swap, mult })
+        Ok(HessenbergLu {
+            n,
+            u_re,
+            u_im,
+            swap,
+            mult,
+        })
     }
 
     /// `QᵀB` as a complex row-major right-hand side (`n × m`).
@@ -508,6 +729,36 @@ mod tests {
         }
     }
 
+    /// The faer Hessenberg reduction with its reflectors applied to `B` and `C` (no `Q`
+    /// formed) against the dense `C (jωI − A)⁻¹ B + D`, at every small order (the `n < 3`
+    /// shortcut included) and on sparse, structured `A` (triangular blocks, zero columns
+    /// below the subdiagonal, where a reflector is the identity).
+    #[test]
+    fn evaluator_matches_dense_at_every_small_order_and_on_sparse_matrices() {
+        for n in 1..40 {
+            for (m, p) in [(1, 1), (3, 2), (2, 5)] {
+                let s0 = test_system(n, m, p);
+                let keep = |i: usize, j: usize| {
+                    i == j || (n % 2 == 0 && i < j) || (n % 3 == 0 && i == j + 2)
+                };
+                let a = Mat::from_fn(n, n, |i, j| if keep(i, j) { s0.a()[(i, j)] } else { 0.0 });
+                for sys in [
+                    s0.clone(),
+                    StateSpace::new(a, s0.b().to_owned(), s0.c().to_owned(), s0.d().to_owned())
+                        .unwrap(),
+                ] {
+                    let ev = FrequencyEvaluator::new(&sys).unwrap();
+                    for w in [0.0, 0.3, 7.0] {
+                        let g = ev.eval(w).unwrap();
+                        let r = sys.eval(c64::new(0.0, w)).unwrap();
+                        let diff = (&g - &r).norm_l2();
+                        assert!(diff <= 1e-10 * r.norm_l2(), "n = {n}, ω = {w}: {diff}");
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn derivative_matches_finite_difference() {
         let sys = test_system(12, 2, 2);
@@ -519,6 +770,39 @@ mod tests {
             (gp[(i, j)] - gm[(i, j)]) * c64::new(0.5 / h, 0.0)
         });
         assert!((&dg - &fd).norm_l2() <= 1e-6 * dg.norm_l2());
+    }
+
+    /// The factored response and its directional derivatives against `eval` and the full
+    /// `dG/dω` of `eval_with_derivative`, on both sides (`p < m`, `p = m`, `p > m`).
+    #[test]
+    fn directional_derivative_matches_the_full_derivative() {
+        for (n, m, p) in [(12, 5, 2), (9, 3, 3), (14, 2, 4), (1, 1, 1)] {
+            let sys = test_system(n, m, p);
+            let ev = FrequencyEvaluator::new(&sys).unwrap();
+            for w in [0.0, 0.37, 3.1] {
+                let f = ev.eval_factored(w).unwrap();
+                let g = ev.eval(w).unwrap();
+                assert!((&f.g - &g).norm_l2() <= 1e-12 * g.norm_l2(), "G, n = {n}");
+                let (_, dg) = ev.eval_with_derivative(w).unwrap();
+                let u: Vec<c64> = (0..p)
+                    .map(|i| c64::new(0.3 + i as f64, -0.2 * i as f64))
+                    .collect();
+                let v: Vec<c64> = (0..m)
+                    .map(|j| c64::new(1.0 - 0.1 * j as f64, 0.5))
+                    .collect();
+                let mut want = c64::new(0.0, 0.0);
+                for i in 0..p {
+                    for j in 0..m {
+                        want += u[i].conj() * dg[(i, j)] * v[j];
+                    }
+                }
+                let got = ev.derivative_along(&f, &u, &v);
+                assert!(
+                    (got - want).norm() <= 1e-11 * (1.0 + want.norm()),
+                    "n = {n}, m = {m}, p = {p}, ω = {w}: {got} vs {want}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -53,16 +53,17 @@ pub(crate) fn sigma_max(ev: &FrequencyEvaluator, omega: f64) -> Result<f64, LtiE
     Ok(s.iter().copied().fold(0.0, f64::max))
 }
 
-/// `σ_max(G(jω))` and `dσ_max/dω`.
+/// `σ_max(G(jω))` and `dσ_max/dω = Re(uᴴ (dG/dω) v)`: `min(p, m) + 1` solves with the
+/// Hessenberg factors of `jωI − A` (`FrequencyEvaluator::derivative_along`).
 fn sigma_and_slope(ev: &FrequencyEvaluator, omega: f64) -> Result<(f64, f64), LtiError> {
-    let (g, dg) = ev.eval_with_derivative(omega)?;
-    let (s, u, v) = top_triplet(g.as_ref())?;
-    // Re(uᴴ dG v).
-    let dgv = &dg * &v;
-    let slope = (0..u.nrows())
-        .map(|i| (u[i].conj() * dgv[i]).re)
-        .sum::<f64>();
-    Ok((s, slope))
+    if ev.nstates() == 0 {
+        return Ok((sigma_max(ev, omega)?, 0.0));
+    }
+    let f = ev.eval_factored(omega)?;
+    let (s, u, v) = top_triplet(f.g.as_ref())?;
+    let u: Vec<c64> = (0..u.nrows()).map(|i| u[i]).collect();
+    let v: Vec<c64> = (0..v.nrows()).map(|i| v[i]).collect();
+    Ok((s, ev.derivative_along(&f, &u, &v).re))
 }
 
 /// A local maximum of `σ_max(G(jω))` found from `omega0`.

@@ -224,19 +224,21 @@ fn widened(sys: &UncertainSystem, s: f64) -> UncertainSystem {
 
 /// Branch and bound of the margin, on lightly damped systems widened so that the whole
 /// box's lower bound is 80–90 % of what it should answer for, `k_t = min(1, upper / 1.05)`.
-/// Splitting into at most 96 sub-boxes per band either certifies that box (the lower bound
+/// Splitting into at most 192 sub-boxes per band either certifies that box (the lower bound
 /// becomes `k_t`, the partitions tile it, points inside it are stable), or meets a sub-box
 /// centre that is unstable: a flutter tongue of the two nearly coincident modes that no ray
 /// from the vertices crossed, which lowers the upper bound and is checked by the poles.
-/// Which split meets the tongue depends on the order of the partition: on the third system
-/// it is the split to 65 boxes (57 when a given-up sub-box's peak was refined to its end).
+/// Which split meets the tongue depends on the order of the partition, which rounding in
+/// the peak frequencies changes: on the third system it is the split to 185 boxes (it was
+/// 65, and 57 when a given-up sub-box's peak was refined to its end, before the frequency
+/// response took its slope from a transposed solve).
 #[test]
 fn splitting_the_box_certifies_the_margin_or_finds_a_closer_instability() {
     use skychain_runtime::analysis::spectral_abscissa;
     use skychain_runtime::robust::SplitOptions;
     let opts = RobstabOptions {
         split: SplitOptions {
-            max_boxes: 96,
+            max_boxes: 192,
             tolerance: 0.05,
         },
         ..Default::default()
