@@ -48,25 +48,34 @@ pub fn balancing_scale(
         });
     }
     let mut t = vec![1.0_f64; n];
-    // Work on the scaled entries directly: Ã_ij = A_ij t_j / t_i, B̃_i = B_i / t_i,
-    // C̃_·i = C_·i t_i.
+    // 1/t (exact: powers of 2).
+    let mut r = vec![1.0_f64; n];
+    // |A| with a zero diagonal, column by column (`abs_cols[i n..]` is column i) and row by
+    // row (`abs_rows[i n..]` is row i), so that both sums below run over contiguous memory;
+    // the scaled sums are then `col_i = t_i (Σ_j |a_ji| / t_j + Σ_k |c_ki|)` and
+    // `row_i = (Σ_j |a_ij| t_j + Σ_k |b_ik|) / t_i`.
+    let mut abs_cols = vec![0.0_f64; n * n];
+    let mut abs_rows = vec![0.0_f64; n * n];
+    for j in 0..n {
+        for i in 0..n {
+            if i != j {
+                let v = a[(i, j)].abs();
+                abs_cols[j * n + i] = v;
+                abs_rows[i * n + j] = v;
+            }
+        }
+    }
+    let c_sums: Vec<f64> = (0..n)
+        .map(|i| (0..c.nrows()).map(|k| c[(k, i)].abs()).sum())
+        .collect();
+    let b_sums: Vec<f64> = (0..n)
+        .map(|i| (0..b.ncols()).map(|k| b[(i, k)].abs()).sum())
+        .collect();
     for _ in 0..MAX_SWEEPS {
         let mut changed = false;
         for i in 0..n {
-            let mut col = 0.0_f64;
-            let mut row = 0.0_f64;
-            for j in 0..n {
-                if j != i {
-                    col += (a[(j, i)] * t[i] / t[j]).abs();
-                    row += (a[(i, j)] * t[j] / t[i]).abs();
-                }
-            }
-            for k in 0..c.nrows() {
-                col += (c[(k, i)] * t[i]).abs();
-            }
-            for k in 0..b.ncols() {
-                row += (b[(i, k)] / t[i]).abs();
-            }
+            let col = t[i] * (weighted_sum(&abs_cols[i * n..(i + 1) * n], &r) + c_sums[i]);
+            let row = r[i] * (weighted_sum(&abs_rows[i * n..(i + 1) * n], &t) + b_sums[i]);
             if col == 0.0 || row == 0.0 || !col.is_finite() || !row.is_finite() {
                 continue;
             }
@@ -79,6 +88,7 @@ pub fn balancing_scale(
             let f = 2.0_f64.powi(k as i32);
             if col * f + row / f < 0.95 * (col + row) {
                 t[i] *= f;
+                r[i] = 1.0 / t[i];
                 changed = true;
             }
         }
@@ -87,6 +97,20 @@ pub fn balancing_scale(
         }
     }
     Ok(t)
+}
+
+/// `Σ_j x_j w_j` with four running sums (vectorisable).
+fn weighted_sum(x: &[f64], w: &[f64]) -> f64 {
+    let mut acc = [0.0_f64; 4];
+    let (xc, wc) = (x.chunks_exact(4), w.chunks_exact(4));
+    let (xr, wr) = (xc.remainder(), wc.remainder());
+    for (xs, ws) in xc.zip(wc) {
+        for k in 0..4 {
+            acc[k] += xs[k] * ws[k];
+        }
+    }
+    let tail: f64 = xr.iter().zip(wr).map(|(a, b)| a * b).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// Equilibrates `sys` (TB01ID-style, powers of 2): see the module documentation.
