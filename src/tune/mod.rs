@@ -57,7 +57,7 @@ use crate::numfmt::sig;
 mod rewrite;
 mod search;
 use rewrite::{ImportBase, rewrite_source, tf_text};
-use search::{gammas_at, search_points, settle_on_check, unstable_point, worst_point};
+use search::{PointGammas, gammas_at, search_points, settle_on_check, unstable_point, worst_point};
 
 #[derive(Args)]
 pub struct TuneArgs {
@@ -461,6 +461,9 @@ fn tune_stage(
     let mut oracle_evals = 0usize;
     let mut oracle_failed = 0usize;
     let mut calls = 0u64;
+    // The check points' values of the last design the oracle settled on, with its
+    // parameters: the final check reuses them when it checks that same design.
+    let mut settled: Option<(Vec<f64>, PointGammas)> = None;
     let result = tune_robust(&problem, &opts, Some(&report_progress), |res| {
         // The previous candidate was added to the active set (the loop goes on).
         if let Some(c) = candidate.take() {
@@ -487,12 +490,14 @@ fn tune_stage(
             }
         };
         let points = search_points(k, args.samples, args.seed.wrapping_add(calls));
+        let mut evaluated = None;
         let w = worst_point(&bridge, &tuned, &points, res.objective, res.constraint).and_then(
             |w| {
                 let settle = (res.objective, res.constraint, opts.tolerance);
-                settle_on_check(&bridge, &tuned, &check_points, w, settle)
+                settle_on_check(&bridge, &tuned, &check_points, w, settle, &mut evaluated)
             },
         );
+        settled = evaluated.map(|gs| (res.parameters.clone(), gs));
         let w = match w {
             Ok(w) => w,
             Err(e) => {
@@ -529,11 +534,21 @@ fn tune_stage(
     let tuned = bridge
         .plant_at(plant, &problem, &result.result.parameters)
         .map_err(|e| e.to_string())?;
+    let reused = settled
+        .filter(|(p, gs)| *p == result.result.parameters && gs.len() == check_points.len())
+        .map(|(_, gs)| gs);
     let mut check = check_points;
+    let ncheck = check.len();
     check.extend(deltas.iter().cloned());
     check.extend(last_candidate);
     let nreq = plant.requirements.len();
-    let gs = gammas_at(&tuned, &check)?;
+    let gs = match reused {
+        Some(mut gs) => {
+            gs.extend(gammas_at(&tuned, &check[ncheck..])?);
+            gs
+        }
+        None => gammas_at(&tuned, &check)?,
+    };
     let unevaluated = gs.iter().filter(|g| g.is_none()).count();
     let mut gs: Vec<Vec<f64>> = gs
         .into_iter()

@@ -49,6 +49,10 @@ pub(super) fn search_points(k: usize, samples: usize, seed: u64) -> Vec<Vec<f64>
     pts
 }
 
+/// Per point, the requirement values γ (`+∞` where the closed loop is unstable), or `None`
+/// where it cannot be evaluated.
+pub(super) type PointGammas = Vec<Option<Vec<f64>>>;
+
 /// The γ of every requirement at each point, in parallel (`+∞` where the loop is
 /// unstable), `None` where the closed loop cannot be formed or analysed there (an ill-posed
 /// algebraic loop, a decomposition that fails). Such a point is no scenario the tuning
@@ -58,7 +62,7 @@ pub(super) fn search_points(k: usize, samples: usize, seed: u64) -> Vec<Vec<f64>
 pub(super) fn gammas_at(
     plant: &GeneralizedPlant,
     points: &[Vec<f64>],
-) -> Result<Vec<Option<Vec<f64>>>, String> {
+) -> Result<PointGammas, String> {
     let closed = plant
         .closed_loop()
         .map_err(|e| format!("the closed loop of the current tunables: {e}"))?;
@@ -221,14 +225,17 @@ pub(super) fn worst_point(
 /// (`w.score ≤ 1 + tolerance`, so that the loop may stop on it): the final check's points
 /// (`check`) are searched too, so that the loop does not stop on a design its own check
 /// rejects. A check point that violates a hard requirement (the largest violation) is the
-/// answer, else the worse of `w` and the check's worst point.
+/// answer, else the worse of `w` and the check's worst point. The check's values, when
+/// computed, are left in `evaluated` (the final check of the same design reuses them).
 pub(super) fn settle_on_check(
     bridge: &PlantBridge,
     plant: &GeneralizedPlant,
     check: &[Vec<f64>],
     w: Worst,
     (f0, g0, tolerance): (f64, f64, f64),
+    evaluated: &mut Option<PointGammas>,
 ) -> Result<Worst, String> {
+    *evaluated = None;
     if w.score > 1.0 + tolerance || check.is_empty() {
         return Ok(w);
     }
@@ -246,7 +253,7 @@ pub(super) fn settle_on_check(
         }
     }
     let worst = worst_scored(bridge, plant, &gs, f0, g0).filter(|&(_, s)| s > w.score);
-    Ok(match violation.1.or(worst.map(|(i, _)| i)) {
+    let answer = match violation.1.or(worst.map(|(i, _)| i)) {
         Some(i) => Worst {
             delta: check[i].clone(),
             evals,
@@ -254,7 +261,9 @@ pub(super) fn settle_on_check(
             score: score(bridge, plant, gs[i].as_deref().unwrap_or_default(), f0, g0),
         },
         None => Worst { evals, failed, ..w },
-    })
+    };
+    *evaluated = Some(gs);
+    Ok(answer)
 }
 
 /// An unstable point of the box that the samples and coordinate moves missed: the spectral
