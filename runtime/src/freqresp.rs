@@ -7,8 +7,11 @@
 //! specialised to Hessenberg matrices (one subdiagonal entry to eliminate per column,
 //! pivoting between two adjacent rows), O(n²), and `G = CQ (jωI − H)⁻¹ QᵀB + D` follows in
 //! O(n² p) more. [`FrequencyEvaluator::eval`] streams the factorisation (no
-//! `n × n` complex storage, see `eval_streaming`); the stored factors serve the derivative
-//! `dG/dω` used by the H∞ peak refinement. A frequency at which `jωI − A` is numerically
+//! `n × n` complex storage, see `eval_streaming`); the stored factors serve the H∞ peak
+//! searches, which need `G` and the slope `uᴴ (dG/dω) v` of `σ_max`: `eval_factored` and
+//! `derivative_along` take `min(p, m)` solves (transposed ones when `p ≤ m`) and one more,
+//! never the full `dG/dω` (`eval_with_derivative`, `2m` solves, kept as the reference of
+//! the tests). A frequency at which `jωI − A` is numerically
 //! singular (a pole on the imaginary axis) is [`LtiError::Singular`], never NaN.
 //! Frequencies are parallelised with rayon.
 
