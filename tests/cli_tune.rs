@@ -69,6 +69,26 @@ fn tune_meets_the_constraint_and_writes_a_model_analyze_reads() {
     assert!(st["active_scenarios"].as_u64().expect("count") >= 1);
     assert!(st["iterations"].as_u64().expect("count") > 0);
     assert!(st["norm_evaluations"].as_u64().expect("count") > 0);
+    // Per round: the tuning's norms add up to the stage's, less the oracle candidate's
+    // one evaluation (a norm per requirement) in each round that found a scenario.
+    let rounds = st["rounds"].as_array().expect("rounds");
+    let per_round: u64 = rounds
+        .iter()
+        .map(|r| r["norm_evaluations"].as_u64().expect("count"))
+        .sum();
+    let candidates = rounds
+        .iter()
+        .filter(|r| !r["worst_objective"].is_null())
+        .count() as u64;
+    assert_eq!(
+        per_round + 2 * candidates,
+        st["norm_evaluations"].as_u64().expect("count")
+    );
+    for r in rounds {
+        assert!(r["iterations"].as_u64().expect("count") > 0);
+        assert!(r["tune_seconds"].as_f64().expect("s") > 0.0);
+        assert!(r["search_seconds"].as_f64().expect("s") > 0.0);
+    }
     let params = st["parameters"].as_array().expect("parameters");
     let tau = params
         .iter()

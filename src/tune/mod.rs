@@ -34,7 +34,10 @@
 //! checked points, per requirement], `gamma_nominal`, `stable` (at every checked point),
 //! `feasible` (every constraint met on the checked points), `parameters` [`{name, value}` or
 //! `{name, num, den}`], `iterations`, `norm_evaluations`, `active_scenarios`, `active_deltas`,
-//! `rounds`, `converged`, `checked_points`, `unevaluated_points` (checked points whose
+//! `rounds` (each with `active_scenarios`, `tuned_objective`, `tuned_constraint`,
+//! `worst_objective`, `worst_constraint` in synthesis units, constraints divided by their
+//! bound; and the round's `iterations`, `norm_evaluations`, `tune_seconds`,
+//! `search_seconds`), `converged`, `checked_points`, `unevaluated_points` (checked points whose
 //! closed loop could not be formed or analysed: counted as unstable),
 //! `search_unevaluated_points` (the same over the worst-case searches, which pass over such
 //! a point), `seconds`; then `out` (file written or null), `seconds`.
@@ -127,6 +130,12 @@ struct Round {
     tuned_constraint: f64,
     worst_objective: Option<f64>,
     worst_constraint: Option<f64>,
+    /// The round's tuning: iterations of its best run, H∞ norms of all its runs, and
+    /// wall time; then the wall time of its worst-case search (s).
+    iterations: usize,
+    norm_evaluations: usize,
+    tune_seconds: f64,
+    search_seconds: f64,
 }
 
 #[derive(Serialize)]
@@ -595,6 +604,10 @@ fn tune_stage(
                 tuned_constraint: r.tuned_constraint,
                 worst_objective: r.worst.map(|w| w.0),
                 worst_constraint: r.worst.map(|w| w.1),
+                iterations: r.iterations,
+                norm_evaluations: r.norm_evaluations,
+                tune_seconds: r.tune_seconds,
+                search_seconds: r.search_seconds,
             })
             .collect(),
         converged: result.converged,

@@ -52,6 +52,14 @@ pub struct RobustRound {
     /// `max(soft)` and `max(hard)` at the oracle's scenario (`None` when the oracle found
     /// nothing).
     pub worst: Option<(f64, f64)>,
+    /// Iterations of this round's tuning (its best run).
+    pub iterations: usize,
+    /// H∞ norm evaluations of this round's tuning (all runs; the oracle excluded).
+    pub norm_evaluations: usize,
+    /// Wall time of this round's tuning, s.
+    pub tune_seconds: f64,
+    /// Wall time of this round's oracle (the worst-case search), s.
+    pub search_seconds: f64,
 }
 
 /// The result of [`tune_robust`].
@@ -103,7 +111,9 @@ where
     let mut norm_evaluations = 0;
     loop {
         let p = problem.with_scenarios(active.clone())?;
+        let started = std::time::Instant::now();
         let result = tune_from(&p, &theta, &opts.tune, progress)?;
+        let tune_seconds = started.elapsed().as_secs_f64();
         norm_evaluations += result.norm_evaluations;
         theta = result.parameters.clone();
         let mut round = RobustRound {
@@ -111,8 +121,15 @@ where
             tuned_objective: result.objective,
             tuned_constraint: result.constraint,
             worst: None,
+            iterations: result.iterations,
+            norm_evaluations: result.norm_evaluations,
+            tune_seconds,
+            search_seconds: 0.0,
         };
-        let Some(candidate) = oracle(&result) else {
+        let started = std::time::Instant::now();
+        let candidate = oracle(&result);
+        round.search_seconds = started.elapsed().as_secs_f64();
+        let Some(candidate) = candidate else {
             rounds.push(round);
             return Ok(RobustTuneResult {
                 result,
