@@ -147,32 +147,114 @@ pub struct EigenTriple {
     pub dot: c64,
 }
 
-/// The eigenvalue of `a` that `pick` chooses from all of them (by index; `None`: none), as
-/// an [`EigenTriple`]. `context` names the matrix in the error.
+/// The eigenvalue of `a` that `pick` chooses from all of them (by index, from
+/// [`real_eigenvalues`]; `None`: none), as an [`EigenTriple`]. `context` names the matrix
+/// in the error.
+///
+/// The eigenvectors come from two steps of inverse iteration with one complex LU
+/// factorisation of `A − λI` (its solves and its transposed solves), accepted when both
+/// residuals `‖A x − λ x‖`, `‖Aᵀ w − λ w‖` are below `10⁻¹⁰ ‖A‖_F` for unit vectors: a
+/// fifth of the cost of the two full eigendecompositions with vectors (of `A` and of `Aᵀ`)
+/// that are the fallback.
 pub fn eigen_triple(
     a: MatRef<'_, f64>,
     context: &str,
     pick: impl FnOnce(&[c64]) -> Option<usize>,
 ) -> Result<Option<EigenTriple>, LtiError> {
-    let (s, u) = real_eigen(a, context)?;
+    let s = real_eigenvalues(a, context)?;
     let Some(k) = pick(&s) else {
         return Ok(None);
     };
     let value = s[k];
+    if let Some(t) = inverse_iteration(a, value) {
+        return Ok(Some(t));
+    }
+    decomposition_triple(a, context, value)
+}
+
+/// The nearest eigenvalue to `value` of `a` with its vectors, from the full
+/// eigendecompositions of `A` and `Aᵀ`.
+fn decomposition_triple(
+    a: MatRef<'_, f64>,
+    context: &str,
+    value: c64,
+) -> Result<Option<EigenTriple>, LtiError> {
+    let nearest = |s: &[c64]| {
+        (0..s.len()).min_by(|&i, &j| (s[i] - value).norm().total_cmp(&(s[j] - value).norm()))
+    };
+    let (s, u) = real_eigen(a, context)?;
+    let Some(k) = nearest(&s) else {
+        return Ok(None);
+    };
     let (st, ut) = real_eigen(a.transpose(), context)?;
-    let Some(kt) =
-        (0..st.len()).min_by(|&i, &j| (st[i] - value).norm().total_cmp(&(st[j] - value).norm()))
-    else {
+    let Some(kt) = nearest(&st) else {
         return Ok(None);
     };
     let (right, left) = (u.col(k).to_owned(), ut.col(kt).to_owned());
     let dot = (0..right.nrows()).map(|i| left[i] * right[i]).sum();
     Ok(Some(EigenTriple {
-        value,
+        value: s[k],
         right,
         left,
         dot,
     }))
+}
+
+/// Right and left eigenvectors of `a` for its (computed) eigenvalue `value` by inverse
+/// iteration ([`eigen_triple`]); `None` when a solve is not finite or a residual is too
+/// large.
+fn inverse_iteration(a: MatRef<'_, f64>, value: c64) -> Option<EigenTriple> {
+    use faer::linalg::solvers::Solve;
+    let n = a.nrows();
+    let scale = a.norm_l2();
+    if n == 0 || !(scale.is_finite() && scale > 0.0) {
+        return None;
+    }
+    let shifted = Mat::<c64>::from_fn(n, n, |i, j| {
+        let v = c64::new(a[(i, j)], 0.0);
+        if i == j { v - value } else { v }
+    });
+    let lu = shifted.partial_piv_lu();
+    // A start vector with no special structure, so that it has a component along the
+    // wanted eigenvector.
+    let start = Mat::<c64>::from_fn(n, 1, |i, _| {
+        c64::new(1.0 + ((i * 7919) % 17) as f64 / 17.0, 0.0)
+    });
+    let unit = |mut v: Mat<c64>| -> Option<Mat<c64>> {
+        let norm = v.norm_l2();
+        if !(norm.is_finite() && norm > 0.0) {
+            return None;
+        }
+        v *= faer::Scale(c64::new(1.0 / norm, 0.0));
+        Some(v)
+    };
+    let (mut x, mut w) = (start.clone(), start);
+    for _ in 0..2 {
+        x = unit(lu.solve(&x))?;
+        w = unit(lu.solve_transpose(&w))?;
+    }
+    let residual = |m: MatRef<'_, f64>, v: &Mat<c64>| -> f64 {
+        (0..n)
+            .map(|i| {
+                let av: c64 = (0..n).map(|j| v[(j, 0)] * m[(i, j)]).sum();
+                (av - value * v[(i, 0)]).norm_sqr()
+            })
+            .sum::<f64>()
+            .sqrt()
+    };
+    let tol = 1e-10 * scale;
+    if residual(a, &x) > tol || residual(a.transpose(), &w) > tol {
+        return None;
+    }
+    let right = x.col(0).to_owned();
+    let left = w.col(0).to_owned();
+    let dot = (0..n).map(|i| left[i] * right[i]).sum();
+    Some(EigenTriple {
+        value,
+        right,
+        left,
+        dot,
+    })
 }
 
 /// Eigenvalues of a complex square matrix. `context` names the matrix in the error.
@@ -297,6 +379,51 @@ mod tests {
             let res: f64 = (0..4).map(|i| (av[i] - l[k] * v[(i, k)]).norm()).sum();
             assert!(res < 1e-12, "eigenpair {k}: residual {res}");
             assert!(v.col(k).norm_l2() > 0.5);
+        }
+    }
+
+    /// The triple of inverse iteration against the full decompositions, and the eigenvalue
+    /// derivative `wᵀ E x / wᵀ x` it gives against a central difference of the eigenvalues
+    /// of `A + h E`.
+    #[test]
+    fn inverse_iteration_gives_the_eigenvalue_derivative() {
+        let n = 12;
+        let a = Mat::<f64>::from_fn(n, n, |i, j| {
+            let x = ((i * 31 + j * 17) % 23) as f64 / 23.0 - 0.5;
+            if i == j { x - 2.0 + 0.3 * i as f64 } else { x }
+        });
+        let e = Mat::<f64>::from_fn(n, n, |i, j| ((i * 5 + j * 11) % 7) as f64 / 7.0 - 0.4);
+        // The rightmost eigenvalue, then the one of largest imaginary part (complex).
+        for by_imag in [false, true] {
+            let key = |z: &c64| if by_imag { z.im } else { z.re };
+            let pick = |s: &[c64]| (0..s.len()).max_by(|&i, &j| key(&s[i]).total_cmp(&key(&s[j])));
+            let t = eigen_triple(a.as_ref(), "test", pick).unwrap().unwrap();
+            assert!(!by_imag || t.value.im > 0.1, "{}", t.value);
+            let full = decomposition_triple(a.as_ref(), "test", t.value)
+                .unwrap()
+                .unwrap();
+            assert!(inverse_iteration(a.as_ref(), t.value).is_some());
+            let deriv = |t: &EigenTriple| -> c64 {
+                let mut s = c64::new(0.0, 0.0);
+                for i in 0..n {
+                    for j in 0..n {
+                        s += t.left[i] * t.right[j] * e[(i, j)];
+                    }
+                }
+                s / t.dot
+            };
+            let h = 1e-6;
+            let value_at = |sign: f64| -> c64 {
+                let m = Mat::from_fn(n, n, |i, j| a[(i, j)] + sign * h * e[(i, j)]);
+                let s = real_eigenvalues(m.as_ref(), "test").unwrap();
+                s[(0..s.len())
+                    .min_by(|&i, &j| (s[i] - t.value).norm().total_cmp(&(s[j] - t.value).norm()))
+                    .unwrap()]
+            };
+            let fd = (value_at(1.0) - value_at(-1.0)) / (2.0 * h);
+            let (di, df) = (deriv(&t), deriv(&full));
+            assert!((di - fd).norm() <= 1e-6 * (1.0 + fd.norm()), "{di} vs {fd}");
+            assert!((di - df).norm() <= 1e-9 * (1.0 + df.norm()), "{di} vs {df}");
         }
     }
 
