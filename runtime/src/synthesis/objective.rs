@@ -19,12 +19,14 @@
 //! The spectral abscissa `α = Re λ_max(A_cl)` has `dλ = wᵀ dA_cl x / (wᵀ x)` (`x`, `w` right
 //! and left eigenvectors), `dA_cl = L_A dM R_A` (the state rows of `L`, columns of `R`).
 
+use std::sync::{Arc, Mutex};
+
 use faer::linalg::solvers::Solve;
 use faer::{Col, Mat, MatRef, c64};
 use rayon::prelude::*;
 
 use super::SynthesisError;
-use super::closed_loop::{ClosedLoop, split_gradient};
+use super::closed_loop::{ClosedLoop, PartitionedPlant, split_gradient};
 use super::problem::TuningProblem;
 use super::tunable::BlockMatrices;
 use crate::LtiError;
@@ -256,6 +258,47 @@ struct ScenarioEvaluation {
     norms: Vec<HinfNorm>,
 }
 
+/// What [`NormMemo`] keeps of a scenario: the closed loop's stability abscissa (with the
+/// decay) and the requirements' norms (empty when not stable enough to take them).
+#[derive(Debug, Clone)]
+struct ScenarioMemo {
+    alpha: f64,
+    norms: Vec<HinfNorm>,
+}
+
+/// The per-scenario results of the last point evaluated, by `θ` (bitwise). The optimiser
+/// returns to the point it stands on: a descent cycle, a continuation step and the local
+/// model's cutting planes start where the previous step ended, whose norms the line search
+/// took already (only the weights of `φ` or the gradients asked for differ). The results
+/// are those of a fresh evaluation, bit for bit; a copy of the problem starts empty.
+#[derive(Debug, Default)]
+pub(crate) struct NormMemo(Mutex<Option<Kept>>);
+
+/// `θ` and what [`NormMemo`] keeps of each scenario there.
+type Kept = (Vec<f64>, Arc<Vec<ScenarioMemo>>);
+
+impl Clone for NormMemo {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl NormMemo {
+    fn get(&self, theta: &[f64]) -> Option<Arc<Vec<ScenarioMemo>>> {
+        let kept = self.0.lock().ok()?;
+        let (t, m) = kept.as_ref()?;
+        let same =
+            t.len() == theta.len() && t.iter().zip(theta).all(|(a, b)| a.to_bits() == b.to_bits());
+        same.then(|| Arc::clone(m))
+    }
+
+    fn put(&self, theta: &[f64], per: Vec<ScenarioMemo>) {
+        if let Ok(mut kept) = self.0.lock() {
+            *kept = Some((theta.to_vec(), Arc::new(per)));
+        }
+    }
+}
+
 impl TuningProblem {
     /// The closed-loop transfer of a requirement, cleared of its hidden zero modes when
     /// they are tolerated.
@@ -407,16 +450,19 @@ impl TuningProblem {
             return Ok(unstable(kstab, 0));
         }
         let opts = norm_options();
-        let one = |p| -> Result<ScenarioEvaluation, SynthesisError> {
+        let memo = self.memo.get(theta);
+        // A scenario's evaluation and the number of norms it took.
+        let one = |(j, p): (usize, &PartitionedPlant)| -> Result<(ScenarioEvaluation, usize), SynthesisError> {
             let cl = self.close(p, theta)?;
+            if let Some(m) = memo.as_deref().map(|m| &m[j]) {
+                let (alpha, norms) = (m.alpha, m.norms.clone());
+                return Ok((ScenarioEvaluation { cl, alpha, norms }, 0));
+            }
             let alpha =
                 abscissa_skipping(cl.a(), self.hidden_zero_modes(), self.max_radius())? + decay;
             if alpha >= 0.0 {
-                return Ok(ScenarioEvaluation {
-                    cl,
-                    alpha,
-                    norms: Vec::new(),
-                });
+                let norms = Vec::new();
+                return Ok((ScenarioEvaluation { cl, alpha, norms }, 0));
             }
             // The requirements' norms are independent: in parallel (a single scenario,
             // e.g. the first round of a robust tuning, has no other parallelism).
@@ -430,17 +476,34 @@ impl TuningProblem {
                     )?)
                 })
                 .collect::<Result<Vec<_>, SynthesisError>>()?;
-            Ok(ScenarioEvaluation { cl, alpha, norms })
+            let count = norms.len();
+            Ok((ScenarioEvaluation { cl, alpha, norms }, count))
         };
-        let per: Vec<ScenarioEvaluation> = if self.plants().len() > 1 {
+        let done: Vec<(ScenarioEvaluation, usize)> = if self.plants().len() > 1 {
             self.plants()
                 .par_iter()
+                .enumerate()
                 .map(one)
                 .collect::<Result<_, _>>()?
         } else {
-            self.plants().iter().map(one).collect::<Result<_, _>>()?
+            self.plants()
+                .iter()
+                .enumerate()
+                .map(one)
+                .collect::<Result<_, _>>()?
         };
-        let count: usize = per.iter().map(|s| s.norms.len()).sum();
+        let count: usize = done.iter().map(|(_, c)| c).sum();
+        let per: Vec<ScenarioEvaluation> = done.into_iter().map(|(s, _)| s).collect();
+        if memo.is_none() {
+            let kept = per
+                .iter()
+                .map(|s| ScenarioMemo {
+                    alpha: s.alpha,
+                    norms: s.norms.clone(),
+                })
+                .collect();
+            self.memo.put(theta, kept);
+        }
         let stability = per.iter().map(|s| s.alpha).fold(kstab, f64::max);
         if stability >= 0.0 {
             return Ok(unstable(stability, count));
@@ -557,10 +620,12 @@ impl TuningProblem {
         use super::local_model::Plane;
         use crate::freqresp::{FrequencyEvaluator, logspace};
         let opts = norm_options();
+        let memo = self.memo.get(theta);
         let per: Vec<Result<(Vec<Plane>, usize), SynthesisError>> = self
             .plants()
             .par_iter()
-            .map(|p| {
+            .enumerate()
+            .map(|(j, p)| {
                 let cl = self.close(p, theta)?;
                 let poles = if cl.ncl > 0 {
                     crate::eig::real_eigenvalues(cl.a(), "closed-loop A")?
@@ -586,16 +651,22 @@ impl TuningProblem {
                 let grid = logspace(lo.log10(), hi.log10(), npts);
                 let mut planes = Vec::new();
                 let mut count = 0;
-                for (req, &w) in self.requirements().iter().zip(weights) {
+                for (r, (req, &w)) in self.requirements().iter().zip(weights).enumerate() {
                     if w.is_nan() || w <= 0.0 {
                         continue;
                     }
                     let sys = cl.select(&req.inputs, &req.outputs)?;
-                    let hn = hinf_norm_with(
-                        &self.requirement_transfer(&cl, &req.inputs, &req.outputs)?,
-                        &opts,
-                    )?;
-                    count += 1;
+                    let kept = memo.as_ref().and_then(|m| m[j].norms.get(r).cloned());
+                    let hn = match kept {
+                        Some(hn) => hn,
+                        None => {
+                            count += 1;
+                            hinf_norm_with(
+                                &self.requirement_transfer(&cl, &req.inputs, &req.outputs)?,
+                                &opts,
+                            )?
+                        }
+                    };
                     if hn.status != NormStatus::Finite {
                         return Err(SynthesisError::Lti(LtiError::Unstable {
                             context: "peak planes".into(),

@@ -80,6 +80,8 @@ pub struct TuningProblem {
     hidden_zero_modes: bool,
     nu: usize,
     ny: usize,
+    /// The last evaluated point's norms (`objective.rs`); empty in a copy.
+    pub(super) memo: super::objective::NormMemo,
 }
 
 impl TuningProblem {
@@ -149,6 +151,7 @@ impl TuningProblem {
             hidden_zero_modes: false,
             nu,
             ny,
+            memo: Default::default(),
         })
     }
 
@@ -160,6 +163,7 @@ impl TuningProblem {
             )));
         }
         self.min_decay = decay;
+        self.memo = Default::default();
         Ok(self)
     }
 
@@ -172,6 +176,7 @@ impl TuningProblem {
             )));
         }
         self.max_radius = radius;
+        self.memo = Default::default();
         Ok(self)
     }
 
@@ -183,6 +188,7 @@ impl TuningProblem {
             )));
         }
         self.controller_margin = margin;
+        self.memo = Default::default();
         Ok(self)
     }
 
@@ -198,6 +204,7 @@ impl TuningProblem {
     /// `ω = 0` with hidden modes is treated as a failed evaluation.)
     pub fn with_hidden_zero_modes(mut self) -> Self {
         self.hidden_zero_modes = true;
+        self.memo = Default::default();
         self
     }
 

@@ -5,6 +5,7 @@
 use faer::{Mat, c64};
 
 use super::closed_loop::{PartitionedPlant, assemble, block_offsets};
+use super::objective::PointEvaluation;
 use super::tunable::{BlockMatrices, TunableBlock};
 use super::*;
 use crate::StateSpace;
@@ -397,4 +398,61 @@ fn tracked_peaks_merge_without_duplicates() {
     let many = vec![vec![(1..20).map(f64::from).collect(), vec![]]];
     merge(&mut base, &many);
     assert_eq!(base[0][0].len(), 6, "capped: {:?}", base[0][0]);
+}
+
+/// An evaluation at the point evaluated last takes no norm and returns what a fresh
+/// problem computes there, bit for bit; so do the local model's planes; another point, or
+/// a copy of the problem, computes again.
+#[test]
+fn the_last_point_is_not_evaluated_twice() {
+    let blocks = blocks_for_tests();
+    let requirements = vec![
+        Requirement::soft("all", vec![0, 1], vec![0, 1]),
+        Requirement::hard("z0", vec![1], vec![0]),
+    ];
+    let plants: Vec<StateSpace> = (1..200)
+        .map(|s| random_plant(&blocks, s))
+        .filter(|p| {
+            let q = TuningProblem::new(vec![p.clone()], blocks.clone(), requirements.clone())
+                .expect("valid problem");
+            let theta = q.initial_parameters().expect("initial value");
+            q.stability_measure(&theta).is_ok_and(|(h, _)| h < 0.0)
+        })
+        .take(2)
+        .collect();
+    assert_eq!(plants.len(), 2, "two stable random plants among 200");
+    let problem = TuningProblem::new(plants, blocks, requirements).expect("valid problem");
+    let theta = problem.initial_parameters().expect("initial value");
+    let first = problem.evaluate_point(&theta, false).expect("evaluates");
+    assert_eq!(first.norm_evaluations, 4);
+    let again = problem.evaluate_point(&theta, true).expect("evaluates");
+    assert_eq!(again.norm_evaluations, 0);
+    let fresh = problem
+        .clone()
+        .evaluate_point(&theta, true)
+        .expect("evaluates");
+    assert_eq!(fresh.norm_evaluations, 4, "a copy starts without the memo");
+    assert_eq!(
+        PointEvaluation {
+            norm_evaluations: 4,
+            ..again
+        },
+        fresh
+    );
+    let weights = [1.0, 2.0];
+    let (planes, count) = problem.peak_planes(&theta, &weights).expect("planes");
+    let (fresh_planes, fresh_count) = problem
+        .clone()
+        .peak_planes(&theta, &weights)
+        .expect("planes");
+    assert_eq!((count, fresh_count), (0, 4));
+    assert_eq!(planes.len(), fresh_planes.len());
+    for (a, b) in planes.iter().zip(&fresh_planes) {
+        assert_eq!(a.value.to_bits(), b.value.to_bits());
+        assert_eq!(a.grad, b.grad);
+    }
+    let mut moved = theta.clone();
+    moved[0] += 1e-9 * (1.0 + moved[0].abs());
+    let other = problem.evaluate_point(&moved, false).expect("evaluates");
+    assert_eq!(other.norm_evaluations, 4);
 }

@@ -409,6 +409,9 @@ fn run(
     k: usize,
     progress: Option<ProgressFn<'_>>,
 ) -> Result<RunOutcome, SynthesisError> {
+    // A copy per run: its memo of the last point's norms (`objective.rs`) is then this
+    // run's alone, whichever thread runs the others, so the norm count is reproducible.
+    let problem = &problem.clone();
     let mut norms = 0usize;
     let mut iterations = 0usize;
     // Stabilisation phase.
