@@ -301,17 +301,9 @@ fn a_pole_beyond_the_max_radius_is_not_admissible() {
     }
 }
 
-/// The peak model of the line search (`peak_model.rs`) against the exact requirement
-/// values: equal, with the same subgradient, at the point whose peaks it tracks; never
-/// above them around it.
-#[test]
-fn peak_model_is_exact_at_its_base_and_a_lower_bound_around_it() {
-    use super::peak_model::peak_set;
-    let blocks = blocks_for_tests();
-    let requirements = vec![
-        Requirement::soft("all", vec![0, 1], vec![0, 1]),
-        Requirement::hard("z0", vec![1], vec![0]),
-    ];
+/// A problem over the first two random plants (`random_plant`, seeds from 1) that the
+/// blocks' initial values stabilise.
+fn two_stable_plants(blocks: Vec<TunableBlock>, requirements: Vec<Requirement>) -> TuningProblem {
     let admissible = |seed: u64| {
         let p = TuningProblem::new(
             vec![random_plant(&blocks, seed)],
@@ -325,7 +317,21 @@ fn peak_model_is_exact_at_its_base_and_a_lower_bound_around_it() {
     let seeds: Vec<u64> = (1..200).filter(|&s| admissible(s)).take(2).collect();
     assert_eq!(seeds.len(), 2, "two stable random plants among 200");
     let plants = seeds.iter().map(|&s| random_plant(&blocks, s)).collect();
-    let problem = TuningProblem::new(plants, blocks, requirements).expect("valid problem");
+    TuningProblem::new(plants, blocks, requirements).expect("valid problem")
+}
+
+/// The peak model of the line search (`peak_model.rs`) against the exact requirement
+/// values: equal, with the same subgradient, at the point whose peaks it tracks; never
+/// above them around it.
+#[test]
+fn peak_model_is_exact_at_its_base_and_a_lower_bound_around_it() {
+    use super::peak_model::peak_set;
+    let blocks = blocks_for_tests();
+    let requirements = vec![
+        Requirement::soft("all", vec![0, 1], vec![0, 1]),
+        Requirement::hard("z0", vec![1], vec![0]),
+    ];
+    let problem = two_stable_plants(blocks, requirements);
     let theta = problem.initial_parameters().expect("initial value");
     let weights = [1.0, 2.0];
     let phi_of = |values: &[f64]| values[0].max(2.0 * values[1]);
@@ -410,18 +416,7 @@ fn the_last_point_is_not_evaluated_twice() {
         Requirement::soft("all", vec![0, 1], vec![0, 1]),
         Requirement::hard("z0", vec![1], vec![0]),
     ];
-    let plants: Vec<StateSpace> = (1..200)
-        .map(|s| random_plant(&blocks, s))
-        .filter(|p| {
-            let q = TuningProblem::new(vec![p.clone()], blocks.clone(), requirements.clone())
-                .expect("valid problem");
-            let theta = q.initial_parameters().expect("initial value");
-            q.stability_measure(&theta).is_ok_and(|(h, _)| h < 0.0)
-        })
-        .take(2)
-        .collect();
-    assert_eq!(plants.len(), 2, "two stable random plants among 200");
-    let problem = TuningProblem::new(plants, blocks, requirements).expect("valid problem");
+    let problem = two_stable_plants(blocks, requirements);
     let theta = problem.initial_parameters().expect("initial value");
     let first = problem.evaluate_point(&theta, false).expect("evaluates");
     assert_eq!(first.norm_evaluations, 4);
