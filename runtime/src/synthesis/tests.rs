@@ -302,8 +302,14 @@ fn a_pole_beyond_the_max_radius_is_not_admissible() {
 }
 
 /// A problem over the first two random plants (`random_plant`, seeds from 1) that the
-/// blocks' initial values stabilise.
-fn two_stable_plants(blocks: Vec<TunableBlock>, requirements: Vec<Requirement>) -> TuningProblem {
+/// initial values of `blocks_for_tests` stabilise: a soft requirement on both channels and
+/// a hard one on one of them.
+fn two_stable_plants() -> TuningProblem {
+    let blocks = blocks_for_tests();
+    let requirements = vec![
+        Requirement::soft("all", vec![0, 1], vec![0, 1]),
+        Requirement::hard("z0", vec![1], vec![0]),
+    ];
     let admissible = |seed: u64| {
         let p = TuningProblem::new(
             vec![random_plant(&blocks, seed)],
@@ -326,12 +332,7 @@ fn two_stable_plants(blocks: Vec<TunableBlock>, requirements: Vec<Requirement>) 
 #[test]
 fn peak_model_is_exact_at_its_base_and_a_lower_bound_around_it() {
     use super::peak_model::peak_set;
-    let blocks = blocks_for_tests();
-    let requirements = vec![
-        Requirement::soft("all", vec![0, 1], vec![0, 1]),
-        Requirement::hard("z0", vec![1], vec![0]),
-    ];
-    let problem = two_stable_plants(blocks, requirements);
+    let problem = two_stable_plants();
     let theta = problem.initial_parameters().expect("initial value");
     let weights = [1.0, 2.0];
     let phi_of = |values: &[f64]| values[0].max(2.0 * values[1]);
@@ -411,12 +412,7 @@ fn tracked_peaks_merge_without_duplicates() {
 /// a copy of the problem, computes again.
 #[test]
 fn the_last_point_is_not_evaluated_twice() {
-    let blocks = blocks_for_tests();
-    let requirements = vec![
-        Requirement::soft("all", vec![0, 1], vec![0, 1]),
-        Requirement::hard("z0", vec![1], vec![0]),
-    ];
-    let problem = two_stable_plants(blocks, requirements);
+    let problem = two_stable_plants();
     let theta = problem.initial_parameters().expect("initial value");
     let first = problem.evaluate_point(&theta, false).expect("evaluates");
     assert_eq!(first.norm_evaluations, 4);
